@@ -1,0 +1,87 @@
+// ess._core.DenseGrid: the flat snapshot and its fast traversal.
+#include "ess/dense_grid.hpp"
+
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "ess/occupancy_map.hpp"
+
+namespace py = pybind11;
+using ess::DenseGrid;
+
+namespace {
+
+std::array<int, 3> keyArray(const octomap::OcTreeKey& k) { return {int(k[0]), int(k[1]), int(k[2])}; }
+
+octomap::point3d toPoint(const Eigen::Vector3d& v) {
+  return octomap::point3d(float(v.x()), float(v.y()), float(v.z()));
+}
+
+}  // namespace
+
+void define_dense_grid(py::module_& m) {
+  py::class_<DenseGrid>(m, "_DenseGrid")
+      .def_static("from_map", &DenseGrid::fromMap, py::arg("map"), py::arg("padding") = 1,
+                  py::call_guard<py::gil_scoped_release>())
+      .def("update", &DenseGrid::update, py::arg("map"), py::call_guard<py::gil_scoped_release>())
+      .def_property_readonly("resolution", &DenseGrid::resolution)
+      .def_property_readonly("min_key", [](const DenseGrid& g) { return keyArray(g.minKey()); })
+      .def_property_readonly("dims", &DenseGrid::dims)
+      .def("count", &DenseGrid::count, py::arg("state"))
+      .def("array",
+           [](py::object self) {
+             // A read-only (nx, ny, nz) view that keeps the grid alive; x varies fastest.
+             const auto& g = self.cast<const DenseGrid&>();
+             const auto d = g.dims();
+             py::array_t<int8_t> a({d[0], d[1], d[2]},
+                                   {py::ssize_t(1), py::ssize_t(d[0]), py::ssize_t(d[0]) * d[1]},
+                                   g.data().data(), self);
+             a.attr("setflags")(false);
+             return a;
+           })
+      .def("states",
+           [](const DenseGrid& g, const ess::PointsRef& points) {
+             const auto s = g.states(points);
+             py::array_t<int8_t> a(s.size());
+             std::copy(s.begin(), s.end(), a.mutable_data());
+             return a;
+           },
+           py::arg("points"))
+      .def("cast_ray",
+           [](const DenseGrid& g, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
+              double max_range, bool ignore_unknown) {
+             octomap::point3d end;
+             const bool hit = g.castRay(toPoint(origin), toPoint(dir), end, ignore_unknown, max_range);
+             return py::make_tuple(hit, Eigen::Vector3d(end.x(), end.y(), end.z()));
+           },
+           py::arg("origin"), py::arg("direction"), py::arg("max_range") = -1.0,
+           py::arg("ignore_unknown") = false)
+      .def("cast_rays",
+           [](const DenseGrid& g, const ess::PointsRef& origins, const ess::PointsRef& directions,
+              double max_range, bool ignore_unknown, int threads) {
+             DenseGrid::RayHits r;
+             {
+               py::gil_scoped_release release;
+               r = g.castRays(origins, directions, max_range, ignore_unknown, threads);
+             }
+             py::array_t<bool> hit(r.hit.size());
+             std::copy(r.hit.begin(), r.hit.end(), hit.mutable_data());
+             return py::make_tuple(hit, r.end);
+           },
+           py::arg("origins"), py::arg("directions"), py::arg("max_range") = -1.0,
+           py::arg("ignore_unknown") = false, py::arg("threads") = 0)
+      .def("ray_keys",
+           [](const DenseGrid& g, const Eigen::Vector3d& origin, const Eigen::Vector3d& end) {
+             octomap::KeyRay ray;
+             if (!g.computeRayKeys(toPoint(origin), toPoint(end), ray))
+               throw std::out_of_range("ray end points outside the key range");
+             ess::Keys keys(ray.size(), 3);
+             Eigen::Index i = 0;
+             for (const auto& k : ray) keys.row(i++) << k[0], k[1], k[2];
+             return keys;
+           },
+           py::arg("origin"), py::arg("end"),
+           "Keys of the voxels from origin up to (not including) end's voxel.");
+}

@@ -1,0 +1,16 @@
+// The one Python module ess._core: each topic adds itself through its define_<topic>().
+#include <pybind11/pybind11.h>
+
+namespace py = pybind11;
+
+void define_occupancy_map(py::module_& m);
+void define_dense_grid(py::module_& m);
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "ESS C++ core (OctoMap, PCL, Eigen)";
+  m.attr("__version__") = ESS_VERSION;
+  m.attr("octomap_version") = ESS_OCTOMAP_VERSION;
+  m.attr("pcl_version") = ESS_PCL_VERSION;
+  define_occupancy_map(m);
+  define_dense_grid(m);
+}

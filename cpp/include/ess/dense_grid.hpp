@@ -1,0 +1,97 @@
+#pragma once
+// DenseGrid: a flat snapshot (unknown / free / occupied per finest voxel) of an OcTree over a
+// box of keys, and Amanatides–Woo traversal over it. Keys, voxel centres and the traversal's
+// arithmetic are OctoMap's, so castRay / computeRayKeys agree with OcTree's voxel for voxel;
+// a dense lookup replaces the tree descent at every step.
+#include <octomap/OcTree.h>
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "ess/types.hpp"
+
+namespace ess {
+
+class OccupancyMap;
+
+class DenseGrid {
+ public:
+  // An all-unknown grid of dims voxels starting at min_key.
+  DenseGrid(double resolution, const octomap::OcTreeKey& min_key, const std::array<int, 3>& dims);
+
+  // Snapshot of the map over its known bounding box, grown by `padding` voxels each side.
+  static DenseGrid fromMap(const OccupancyMap& map, int padding = 1);
+  // Re-reads the states of the map's voxels that fall inside this grid.
+  void update(const OccupancyMap& map);
+
+  double resolution() const { return resolution_; }
+  const octomap::OcTreeKey& minKey() const { return min_key_; }
+  const std::array<int, 3>& dims() const { return dims_; }
+  const std::vector<int8_t>& data() const { return data_; }
+  size_t count(int8_t state) const;
+
+  // Key conversions exactly as OcTreeBaseImpl (finest depth, 16-bit keys).
+  bool coordToKeyChecked(const octomap::point3d& p, octomap::OcTreeKey& key) const;
+  double keyToCoord(octomap::key_type k) const {
+    return (double(int(k) - int(kTreeMaxVal)) + 0.5) * resolution_;
+  }
+  octomap::point3d keyToCoord(const octomap::OcTreeKey& key) const {
+    return octomap::point3d(float(keyToCoord(key[0])), float(keyToCoord(key[1])),
+                            float(keyToCoord(key[2])));
+  }
+
+  bool inside(const octomap::OcTreeKey& key) const {
+    return int(key[0]) - min_key_[0] >= 0 && int(key[0]) - min_key_[0] < dims_[0] &&
+           int(key[1]) - min_key_[1] >= 0 && int(key[1]) - min_key_[1] < dims_[1] &&
+           int(key[2]) - min_key_[2] >= 0 && int(key[2]) - min_key_[2] < dims_[2];
+  }
+  // kUnknown outside the grid.
+  int8_t state(const octomap::OcTreeKey& key) const {
+    return inside(key) ? data_[index(key)] : int8_t(kUnknown);
+  }
+  void set(const octomap::OcTreeKey& key, int8_t state);
+  std::vector<int8_t> states(const PointsRef& points) const;
+
+  // Same contract as OccupancyOcTreeBase::castRay: true and `end` = centre of the first
+  // occupied voxel; false on unknown (unless ignore_unknown), beyond max_range (>0) or when
+  // the ray leaves the grid for good (outside the grid everything is unknown).
+  bool castRay(const octomap::point3d& origin, const octomap::point3d& direction,
+               octomap::point3d& end, bool ignore_unknown = false, double max_range = -1.0,
+               octomap::OcTreeKey* hit_key = nullptr) const;
+
+  // Same contract as OcTreeBaseImpl::computeRayKeys: keys from origin's voxel up to, not
+  // including, end's voxel. Pure geometry, independent of the grid's content.
+  bool computeRayKeys(const octomap::point3d& origin, const octomap::point3d& end,
+                      octomap::KeyRay& ray) const;
+
+  // Many rays at once, in parallel (threads <= 0: all). Origins are (1,3) or (N,3).
+  struct RayHits {
+    std::vector<uint8_t> hit;
+    Points end;
+  };
+  RayHits castRays(const PointsRef& origins, const PointsRef& directions, double max_range,
+                   bool ignore_unknown, int threads = 0) const;
+
+  static constexpr unsigned kTreeMaxVal = 32768;
+
+ private:
+  size_t index(const octomap::OcTreeKey& key) const {
+    return size_t(int(key[0]) - min_key_[0]) +
+           size_t(dims_[0]) * (size_t(int(key[1]) - min_key_[1]) +
+                               size_t(dims_[1]) * size_t(int(key[2]) - min_key_[2]));
+  }
+
+  double resolution_;
+  double resolution_factor_;
+  octomap::OcTreeKey min_key_;
+  std::array<int, 3> dims_;
+  std::vector<int8_t> data_;
+};
+
+// The reference: the same batch through OcTree::castRay.
+DenseGrid::RayHits castRaysOcTree(const OccupancyMap& map, const PointsRef& origins,
+                                  const PointsRef& directions, double max_range,
+                                  bool ignore_unknown, int threads = 0);
+
+}  // namespace ess

@@ -1,0 +1,60 @@
+#pragma once
+// OccupancyMap: the probabilistic OcTree of OctoMap behind one small interface.
+#include <octomap/OcTree.h>
+
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "ess/types.hpp"
+
+namespace ess {
+
+class OccupancyMap {
+ public:
+  explicit OccupancyMap(double resolution);
+  explicit OccupancyMap(std::unique_ptr<octomap::OcTree> tree);
+
+  // Reads a .bt (binary, occupied/free only) or .ot (full) file; throws std::runtime_error.
+  static OccupancyMap read(const std::string& path);
+  // Writes by extension (.bt or .ot) to a temporary name, then renames it into place.
+  void write(const std::string& path) const;
+
+  double resolution() const { return tree_->getResolution(); }
+  size_t numLeafNodes() const { return tree_->getNumLeafNodes(); }
+
+  // Integrates a cloud measured from `origin`; rays longer than max_range (<0: no limit)
+  // mark free space only up to max_range. Non-finite points are skipped and counted.
+  size_t insertPointCloud(const PointsRef& points, const Eigen::Vector3d& origin,
+                          double max_range = -1.0, bool lazy_eval = false);
+
+  // Sets the voxels containing the points to a definite state (clamped log-odds).
+  void setOccupied(const PointsRef& points);
+  void setFree(const PointsRef& points);
+  // Sets voxels by key (octomap keys at the finest depth).
+  void setOccupiedKeys(const Keys& keys);
+
+  // kUnknown / kFree / kOccupied for each point.
+  std::vector<int8_t> states(const PointsRef& points) const;
+
+  // Centres of occupied / free voxels at the finest resolution (pruned nodes expanded).
+  Points occupiedCenters() const;
+  Points freeCenters() const;
+
+  // Bounding box of all known voxels (their outer faces); empty map -> min > max.
+  std::pair<Eigen::Vector3d, Eigen::Vector3d> bounds() const;
+
+  // OctoMap's own castRay (the reference for the dense traversal).
+  bool castRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+               double max_range, bool ignore_unknown, Eigen::Vector3d& end) const;
+
+  const octomap::OcTree& tree() const { return *tree_; }
+  octomap::OcTree& tree() { return *tree_; }
+
+ private:
+  Points centers(bool occupied) const;
+  std::unique_ptr<octomap::OcTree> tree_;
+};
+
+}  // namespace ess

@@ -1,0 +1,97 @@
+#include "ess/dense_grid.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "ess/occupancy_map.hpp"
+
+namespace ess {
+
+DenseGrid::DenseGrid(double resolution, const octomap::OcTreeKey& min_key,
+                     const std::array<int, 3>& dims)
+    : resolution_(resolution), resolution_factor_(1.0 / resolution), min_key_(min_key), dims_(dims) {
+  for (int d = 0; d < 3; ++d)
+    if (dims[d] < 0 || int(min_key[d]) + dims[d] > 65536)
+      throw std::invalid_argument("DenseGrid box outside the 16-bit key range");
+  data_.assign(size_t(dims[0]) * dims[1] * dims[2], int8_t(kUnknown));
+}
+
+DenseGrid DenseGrid::fromMap(const OccupancyMap& map, int padding) {
+  const octomap::OcTree& tree = map.tree();
+  std::array<int, 3> lo{65535, 65535, 65535}, hi{-1, -1, -1};
+  const unsigned max_depth = tree.getTreeDepth();
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    // A leaf at depth d covers 2^(16-d) finest keys starting at its key with low bits cleared.
+    const int span = 1 << (max_depth - it.getDepth());
+    const octomap::OcTreeKey k = it.getKey();
+    for (int d = 0; d < 3; ++d) {
+      const int first = int(k[d]) & ~(span - 1);
+      lo[d] = std::min(lo[d], first);
+      hi[d] = std::max(hi[d], first + span - 1);
+    }
+  }
+  if (hi[0] < 0) return DenseGrid(tree.getResolution(), octomap::OcTreeKey(32768, 32768, 32768), {0, 0, 0});
+  octomap::OcTreeKey min_key;
+  std::array<int, 3> dims;
+  for (int d = 0; d < 3; ++d) {
+    const int a = std::max(0, lo[d] - padding), b = std::min(65535, hi[d] + padding);
+    min_key[d] = octomap::key_type(a);
+    dims[d] = b - a + 1;
+  }
+  DenseGrid grid(tree.getResolution(), min_key, dims);
+  grid.update(map);
+  return grid;
+}
+
+void DenseGrid::update(const OccupancyMap& map) {
+  const octomap::OcTree& tree = map.tree();
+  if (std::abs(tree.getResolution() - resolution_) > 1e-12)
+    throw std::invalid_argument("DenseGrid::update: map resolution differs from the grid's");
+  std::fill(data_.begin(), data_.end(), int8_t(kUnknown));
+  const unsigned max_depth = tree.getTreeDepth();
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    const int8_t s = tree.isNodeOccupied(*it) ? kOccupied : kFree;
+    const int span = 1 << (max_depth - it.getDepth());
+    const octomap::OcTreeKey k = it.getKey();
+    int a[3], b[3];
+    for (int d = 0; d < 3; ++d) {
+      const int first = int(k[d]) & ~(span - 1);
+      a[d] = std::max(first, int(min_key_[d]));
+      b[d] = std::min(first + span, int(min_key_[d]) + dims_[d]);
+    }
+    for (int z = a[2]; z < b[2]; ++z)
+      for (int y = a[1]; y < b[1]; ++y)
+        for (int x = a[0]; x < b[0]; ++x)
+          data_[index(octomap::OcTreeKey(x, y, z))] = s;
+  }
+}
+
+size_t DenseGrid::count(int8_t state) const { return std::count(data_.begin(), data_.end(), state); }
+
+bool DenseGrid::coordToKeyChecked(const octomap::point3d& p, octomap::OcTreeKey& key) const {
+  for (unsigned i = 0; i < 3; ++i) {
+    const int scaled = int(std::floor(resolution_factor_ * p(i))) + int(kTreeMaxVal);
+    if (scaled < 0 || unsigned(scaled) >= 2 * kTreeMaxVal) return false;
+    key[i] = octomap::key_type(scaled);
+  }
+  return true;
+}
+
+void DenseGrid::set(const octomap::OcTreeKey& key, int8_t state) {
+  if (!inside(key)) throw std::out_of_range("DenseGrid::set: key outside the grid");
+  data_[index(key)] = state;
+}
+
+std::vector<int8_t> DenseGrid::states(const PointsRef& points) const {
+  std::vector<int8_t> out(points.rows(), kUnknown);
+  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+    octomap::OcTreeKey key;
+    const octomap::point3d p(float(points(i, 0)), float(points(i, 1)), float(points(i, 2)));
+    if (std::isfinite(p.x() + p.y() + p.z()) && coordToKeyChecked(p, key)) out[i] = state(key);
+  }
+  return out;
+}
+
+}  // namespace ess

@@ -1,0 +1,3 @@
+"""ESS — Exploration by Static Scans."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,118 @@
+"""Reference point cloud: uniform area-weighted surface samples with the id of their object.
+
+Sampling is vectorised (no per-point Python) and done in chunks of faces so ~10^7 points
+fit in memory as float32. Each face gets floor(area * density) points plus one more with
+probability equal to the remainder: unbiased like a multinomial draw, but with far less
+clumping, and the total stays within a fraction of a percent of area * density.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ess.errors import InputError
+from ess.fileio import atomic_path
+
+# One row of the PLY body; the names are the PLY property names.
+PLY_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("object_id", "<i4")])
+_CHUNK_POINTS = 2_000_000  # bounds the float64 temporaries to ~100 MB
+
+
+def face_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Area of each triangle."""
+    tri = vertices[faces]
+    return 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+
+
+def sample_surface(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    density: float,
+    rng: np.random.Generator,
+    face_ids: np.ndarray | None = None,
+    face_mask: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Samples the triangles uniformly at `density` points/m².
+
+    Returns (points (N,3) float32, ids (N,) int32) where ids[i] = face_ids[face of point i]
+    (0 when face_ids is None). Faces with face_mask False are not sampled.
+    """
+    if not density > 0:
+        raise InputError(f"density must be > 0 points/m², got {density}", field="density")
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    face_ids = np.zeros(len(faces), np.int32) if face_ids is None else np.asarray(face_ids)
+    if face_mask is not None:
+        faces, face_ids = faces[face_mask], face_ids[face_mask]
+    areas = face_areas(vertices, faces)
+    expected = areas * density
+    counts = np.floor(expected).astype(np.int64)
+    counts += rng.random(len(counts)) < (expected - counts)
+    total = int(counts.sum())
+    points = np.empty((total, 3), np.float32)
+    ids = np.empty(total, np.int32)
+    # Chunk boundaries on faces so that each chunk holds about _CHUNK_POINTS points.
+    ends = np.cumsum(counts)
+    cuts = np.searchsorted(ends, np.arange(_CHUNK_POINTS, total, _CHUNK_POINTS), side="right")
+    start_face, start_pt = 0, 0
+    for end_face in [*cuts.tolist(), len(faces)]:
+        c = counts[start_face:end_face]
+        n = int(c.sum())
+        if n:
+            which = np.repeat(np.arange(start_face, end_face), c)
+            tri = vertices[faces[which]]  # (n,3,3)
+            r = rng.random((n, 2))
+            # Reflect samples of the parallelogram's far half back into the triangle.
+            flip = r.sum(axis=1) > 1.0
+            r[flip] = 1.0 - r[flip]
+            p = tri[:, 0] + r[:, :1] * (tri[:, 1] - tri[:, 0]) + r[:, 1:] * (tri[:, 2] - tri[:, 0])
+            points[start_pt : start_pt + n] = p
+            ids[start_pt : start_pt + n] = face_ids[which]
+        start_face, start_pt = end_face, start_pt + n
+    return points, ids
+
+
+def write_ply(path: str | os.PathLike, points: np.ndarray, ids: np.ndarray) -> int:
+    """Writes binary little-endian PLY (float x,y,z, int object_id) atomically; returns bytes."""
+    points = np.asarray(points)
+    if points.ndim != 2 or points.shape[1] != 3 or len(ids) != len(points):
+        raise ValueError(f"points must be (N,3) with N ids, got {points.shape} and {len(ids)}")
+    body = np.empty(len(points), PLY_DTYPE)
+    body["x"], body["y"], body["z"] = points[:, 0], points[:, 1], points[:, 2]
+    body["object_id"] = ids
+    header = (
+        "ply\nformat binary_little_endian 1.0\n"
+        "comment ESS reference cloud; object_id >= 0 is the row of objects.csv, < 0 the shell\n"
+        f"element vertex {len(points)}\n"
+        "property float x\nproperty float y\nproperty float z\nproperty int object_id\n"
+        "end_header\n"
+    )
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            f.write(header.encode("ascii"))
+            body.tofile(f)
+    return len(header) + body.nbytes
+
+
+def read_ply(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
+    """Reads a cloud written by write_ply: (points (N,3) float32, ids (N,) int32)."""
+    path = Path(path)
+    with open(path, "rb") as f:
+        header = b""
+        while not header.endswith(b"end_header\n"):
+            line = f.readline()
+            if not line:
+                raise InputError("not a PLY file (no end_header)", path=path)
+            header += line
+        lines = header.decode("ascii").splitlines()
+        if "format binary_little_endian 1.0" not in lines or "property int object_id" not in lines:
+            raise InputError("expected a binary little-endian PLY with x,y,z,object_id", path=path)
+        n = next(int(ln.split()[2]) for ln in lines if ln.startswith("element vertex"))
+        body = np.fromfile(f, PLY_DTYPE, count=n)
+    if len(body) != n:
+        raise InputError(f"truncated PLY: {len(body)} of {n} points", path=path)
+    points = np.stack([body["x"], body["y"], body["z"]], axis=1)
+    return points, body["object_id"].astype(np.int32)
