@@ -4,9 +4,13 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <limits>
 #include <stdexcept>
+
+#include <fcntl.h>
+#include <unistd.h>
 
 namespace ess {
 namespace {
@@ -17,6 +21,40 @@ bool endsWith(const std::string& s, const std::string& suffix) {
 
 octomap::point3d toPoint(const Eigen::Vector3d& v) {
   return octomap::point3d(float(v.x()), float(v.y()), float(v.z()));
+}
+
+// OctoMap's reader reports progress and errors on stderr; our caller reports errors itself in
+// one line, so the library's chatter is silenced while a file is read.
+class QuietStderr {
+ public:
+  QuietStderr() : saved_(dup(STDERR_FILENO)) {
+    std::fflush(stderr);
+    const int null = open("/dev/null", O_WRONLY);
+    if (null >= 0) {
+      dup2(null, STDERR_FILENO);
+      close(null);
+    }
+  }
+  ~QuietStderr() {
+    std::fflush(stderr);
+    if (saved_ >= 0) {
+      dup2(saved_, STDERR_FILENO);
+      close(saved_);
+    }
+  }
+
+ private:
+  int saved_;
+};
+
+// The node count a .bt header promises ("size N"), or -1 when the header has none.
+long headerNodeCount(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  while (std::getline(in, line) && line != "data") {
+    if (line.rfind("size ", 0) == 0) return std::atol(line.c_str() + 5);
+  }
+  return -1;
 }
 
 bool finiteRow(const PointsRef& p, Eigen::Index i) {
@@ -36,11 +74,20 @@ OccupancyMap OccupancyMap::read(const std::string& path) {
   std::ifstream probe(path, std::ios::binary);
   if (!probe) throw std::runtime_error(path + ": cannot open file");
   probe.close();
+  QuietStderr quiet;
   if (endsWith(path, ".bt")) {
     auto tree = std::make_unique<octomap::OcTree>(0.1);
     // readBinary prints to stderr and returns false on a corrupt header or body.
     if (!tree->readBinary(path) || tree->getResolution() <= 0.0)
       throw std::runtime_error(path + ": not a valid OctoMap binary tree (.bt)");
+    // OctoMap accepts a truncated body silently; the header's node count tells.
+    const long expected = headerNodeCount(path);
+    if (expected < 0)
+      throw std::runtime_error(path + ": OctoMap header has no 'size' line");
+    if (long(tree->size()) != expected)
+      throw std::runtime_error(path + ": truncated or corrupt OctoMap binary tree (header promises " +
+                               std::to_string(expected) + " nodes, read " +
+                               std::to_string(tree->size()) + ")");
     return OccupancyMap(std::move(tree));
   }
   if (endsWith(path, ".ot")) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <string>
 
@@ -89,6 +90,17 @@ TEST(OccupancyMap, CorruptOrMissingFileThrows) {
   std::ofstream(path) << "# Octomap OcTree binary file\nid OcTree\nres x\ndata\nxx";
   EXPECT_THROW(OccupancyMap::read(path), std::runtime_error);
   std::remove(path.c_str());
+}
+
+TEST(OccupancyMap, TruncatedRealFileThrows) {
+  const std::string path = dataFile("geb079.bt");
+  if (!exists(path)) GTEST_SKIP() << "real data absent: " << path;
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string cut = testing::TempDir() + "/truncated.bt";
+  std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  EXPECT_THROW(OccupancyMap::read(cut), std::runtime_error);
+  std::remove(cut.c_str());
 }
 
 TEST(OccupancyMap, ReadsRealGeb079) {

@@ -1,0 +1,192 @@
+"""`ess` command line: one subcommand per stage of the data flow (see DESIGN.md)."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+from ess import __version__
+from ess.errors import InputError
+
+SAMPLE_HALL = Path(__file__).resolve().parents[2] / "config" / "worlds" / "factory_hall.csv"
+
+
+def _version() -> str:
+    from ess import _core
+
+    return f"ess {__version__} (OctoMap {_core.octomap_version}, PCL {_core.pcl_version})"
+
+
+def _positive(value: str) -> float:
+    try:
+        number = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got '{value}'") from None
+    if not number > 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {value}")
+    return number
+
+
+def _fraction(value: str) -> float:
+    number = float(value)
+    if not 0.0 <= number <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a ratio in [0, 1], got {value}")
+    return number
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ess", description="Exploration by Static Scans")
+    parser.add_argument("--version", action="version", version=_version())
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    world = sub.add_parser("world", help="digital twin: build, disturb, import").add_subparsers(
+        dest="world_command", required=True)
+    build = world.add_parser("build", help="layout file -> world folder")
+    build.add_argument("layout", type=Path)
+    build.add_argument("-o", "--output", type=Path, required=True)
+    build.add_argument("--resolution", type=_positive, help="voxel size in m (default: layout's)")
+    build.add_argument("--density", type=_positive,
+                       help="reference cloud points per m² (default 10000 = 1 point/cm²)")
+    build.add_argument("--seed", type=int, default=0)
+
+    disturb = world.add_parser("disturb", help="seeded copy of a layout with shifted objects")
+    disturb.add_argument("layout", type=Path)
+    disturb.add_argument("-o", "--output", type=Path, required=True)
+    disturb.add_argument("--ratio", type=_fraction, default=0.0, help="share of objects shifted")
+    disturb.add_argument("--sigma", type=float, default=0.0, help="shift std deviation in m")
+    disturb.add_argument("--seed", type=int, default=0)
+    disturb.add_argument("--shift", action="append", default=[], metavar="NAME:DX:DY[:DYAW]",
+                         help="explicit shift of one object (m, m, degrees); repeatable")
+    disturb.add_argument("--thesis-shifts", type=int, default=0, metavar="N",
+                         help="also shift N random objects by ±0.1–0.2 m as in §4.1.2")
+
+    imp = world.add_parser("import-sdf", help="Gazebo SDF world -> layout + templates (+ build)")
+    imp.add_argument("world", type=Path)
+    imp.add_argument("-o", "--output", type=Path, required=True)
+    imp.add_argument("--resolution", type=_positive, default=0.1)
+    imp.add_argument("--density", type=_positive, default=400.0)
+    imp.add_argument("--no-build", action="store_true", help="write layout and templates only")
+
+    info = sub.add_parser("map", help="OctoMap files").add_subparsers(dest="map_command",
+                                                                      required=True)
+    info_cmd = info.add_parser("info", help="resolution, size and voxel counts of a .bt/.ot map")
+    info_cmd.add_argument("map", type=Path)
+
+    demo = sub.add_parser("demo", help="run the main job on the bundled sample hall")
+    demo.add_argument("-o", "--output", type=Path, default=Path("demo"))
+    return parser
+
+
+def _explicit_shifts(specs: list[str]):
+    from ess.world.disturb import ExplicitShift
+
+    shifts = []
+    for spec in specs:
+        parts = spec.split(":")
+        try:
+            if len(parts) not in (3, 4):
+                raise ValueError
+            values = [float(p) for p in parts[1:]] + [0.0] * (4 - len(parts))
+        except ValueError:
+            raise InputError(f"expected NAME:DX:DY[:DYAW], got '{spec}'", field="--shift") from None
+        shifts.append(ExplicitShift(parts[0], *values))
+    return shifts
+
+
+def _cmd_world_build(args) -> None:
+    from ess.world.build import build_world
+
+    report = build_world(args.layout, args.output, resolution=args.resolution,
+                         density=args.density, seed=args.seed, progress=True)
+    _print_report(args.output, report)
+
+
+def _cmd_world_disturb(args) -> None:
+    import numpy as np
+
+    from ess.world.disturb import disturb_layout, explicit_shifts_like_thesis
+    from ess.world.layout import load_layout, save_layout
+
+    layout = load_layout(args.layout)
+    rng = np.random.default_rng(args.seed)
+    explicit = _explicit_shifts(args.shift)
+    if args.thesis_shifts:
+        explicit += explicit_shifts_like_thesis(layout, rng, count=args.thesis_shifts)
+    moved = disturb_layout(layout, args.ratio, args.sigma, rng, explicit=explicit)
+    save_layout(moved, args.output)
+    n = sum(p.shift is not None for p in moved.objects)
+    print(f"{args.output}: {n} of {len(moved.objects)} objects shifted (seed {args.seed})")
+
+
+def _cmd_world_import_sdf(args) -> None:
+    from ess.world.build import build_world
+    from ess.world.sdf_import import import_sdf
+
+    layout_path = import_sdf(args.world, args.output, resolution=args.resolution)
+    print(f"layout: {layout_path}")
+    if not args.no_build:
+        world_dir = args.output / "world"
+        report = build_world(layout_path, world_dir, density=args.density, progress=True)
+        _print_report(world_dir, report)
+
+
+def _cmd_map_info(args) -> None:
+    from ess.maps import FREE, OCCUPIED, DenseGrid, OccupancyMap
+
+    occupancy = OccupancyMap.read(args.map)
+    lo, hi = occupancy.bounds()
+    grid = DenseGrid.from_map(occupancy, padding=0)
+    print(f"{args.map}: resolution {occupancy.resolution:g} m, {occupancy.num_leaf_nodes():,} leaves")
+    print(f"  bounds: [{lo[0]:.2f}, {lo[1]:.2f}, {lo[2]:.2f}] .. [{hi[0]:.2f}, {hi[1]:.2f}, {hi[2]:.2f}] m")
+    print(f"  voxels: {grid.count(OCCUPIED):,} occupied, {grid.count(FREE):,} free, grid {grid.dims}")
+
+
+def _cmd_demo(args) -> None:
+    from ess.world.build import build_world
+
+    hall = args.output / "hall"
+    if (hall / "model.bt").is_file() and (hall / "model.bt").stat().st_mtime > SAMPLE_HALL.stat().st_mtime:
+        print(f"sample hall already built: {hall}")
+    else:
+        report = build_world(SAMPLE_HALL, hall, density=400.0, progress=True)
+        _print_report(hall, report)
+
+
+def _print_report(out: Path, report: dict) -> None:
+    print(f"world folder: {out}")
+    for key, value in report.items():
+        print(f"  {key}: {value}")
+
+
+COMMANDS = {
+    ("world", "build"): _cmd_world_build,
+    ("world", "disturb"): _cmd_world_disturb,
+    ("world", "import-sdf"): _cmd_world_import_sdf,
+    ("map", "info"): _cmd_map_info,
+    ("demo", None): _cmd_demo,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
+                        format="%(levelname)s %(name)s: %(message)s")
+    sub = getattr(args, "world_command", None) or getattr(args, "map_command", None)
+    command = COMMANDS[(args.command, sub)]
+    try:
+        command(args)
+    except InputError as err:
+        print(f"ess: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("ess: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,63 @@
+import numpy as np
+import pytest
+
+from ess.errors import InputError
+from ess.maps import FREE, OCCUPIED, UNKNOWN, DenseGrid, OccupancyMap
+
+
+def test_states_after_inserting_a_cloud():
+    m = OccupancyMap(0.1)
+    dropped = m.insert_point_cloud([[2.05, 0.05, 0.05], [np.nan, 0, 0], [np.inf, 1, 1]],
+                                   [0.05, 0.05, 0.05])
+    assert dropped == 2
+    s = m.states([[2.05, 0.05, 0.05], [1.0, 0.05, 0.05], [0.05, 3.0, 0.05]])
+    assert list(s) == [OCCUPIED, FREE, UNKNOWN]
+
+
+def test_shape_is_checked():
+    m = OccupancyMap(0.1)
+    with pytest.raises(ValueError, match=r"\(N, 3\)"):
+        m.set_occupied(np.zeros((4, 2)))
+
+
+def test_bt_round_trip_and_dense_snapshot(tmp_path):
+    m = OccupancyMap(0.2)
+    rng = np.random.default_rng(1)
+    pts = rng.uniform(-3, 3, size=(500, 3))
+    m.set_occupied(pts)
+    m.write(tmp_path / "m.bt")
+    back = OccupancyMap.read(tmp_path / "m.bt")
+    assert back.resolution == pytest.approx(0.2)
+    assert len(back.occupied_centers()) == len(m.occupied_centers())
+    grid = DenseGrid.from_map(back)
+    assert grid.count(OCCUPIED) == len(m.occupied_centers())
+    assert (grid.states(pts) == OCCUPIED).all()
+    assert grid.array().shape == grid.dims
+    assert not grid.array().flags.writeable
+
+
+def test_missing_and_corrupt_files_give_input_errors(tmp_path):
+    with pytest.raises(InputError, match="no such map file"):
+        OccupancyMap.read(tmp_path / "none.bt")
+    bad = tmp_path / "bad.bt"
+    bad.write_bytes(b"\x00\x01garbage")
+    with pytest.raises(InputError, match="bad.bt: not a valid OctoMap"):
+        OccupancyMap.read(bad)
+
+
+def test_dense_traversal_equals_castray_on_real_map(real_map):
+    m = OccupancyMap.read(real_map("fr_078_tidyup.bt"))
+    grid = DenseGrid.from_map(m)
+    rng = np.random.default_rng(3)
+    free = m.free_centers()
+    origins = free[rng.integers(len(free), size=20000)]
+    dirs = rng.normal(size=(20000, 3))
+    for ignore_unknown in (False, True):
+        h1, e1 = m.cast_rays(origins, dirs, 15.0, ignore_unknown)
+        h2, e2 = grid.cast_rays(origins, dirs, 15.0, ignore_unknown)
+        assert h1.sum() > 2000
+        np.testing.assert_array_equal(h1, h2)
+        np.testing.assert_allclose(e1[h1], e2[h1], atol=1e-6)
+    for i in range(200):
+        end = origins[i] + 5.0 * dirs[i] / np.linalg.norm(dirs[i])
+        np.testing.assert_array_equal(m.ray_keys(origins[i], end), grid.ray_keys(origins[i], end))
