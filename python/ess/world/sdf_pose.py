@@ -64,13 +64,13 @@ def parse_pose(elem: ET.Element | None, path: Path) -> np.ndarray:
 def pose_of(elem: ET.Element, path: Path) -> tuple[np.ndarray, str | None]:
     """The pose of an element (its `<pose>` child) and the frame it is relative to.
 
-    None means "the default parent". SDF 1.5/1.6 spelled the frame `frame=""`, which is
-    almost always empty; a non-empty one is honoured like SDF 1.7's relative_to.
+    None means "the default parent". SDF 1.5/1.6's `frame=""` attribute is ignored, as
+    Gazebo classic ignores it (it never implemented it; SDF 1.7 replaced it by relative_to).
     """
     child = elem.find("pose")
     if child is None:
         return np.eye(4), None
-    ref = child.get("relative_to", child.get("frame", "")).strip()
+    ref = child.get("relative_to", "").strip()
     return parse_pose(child, path), (ref or None)
 
 
