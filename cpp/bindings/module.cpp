@@ -5,6 +5,8 @@ namespace py = pybind11;
 
 void define_occupancy_map(py::module_& m);
 void define_dense_grid(py::module_& m);
+void define_grid2d(py::module_& m);
+void define_voxelize(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "ESS C++ core (OctoMap, PCL, Eigen)";
@@ -13,4 +15,6 @@ PYBIND11_MODULE(_core, m) {
   m.attr("pcl_version") = ESS_PCL_VERSION;
   define_occupancy_map(m);
   define_dense_grid(m);
+  define_grid2d(m);
+  define_voxelize(m);
 }

@@ -107,6 +107,7 @@ void OccupancyMap::write(const std::string& path) const {
   if (!binary && !endsWith(path, ".ot"))
     throw std::runtime_error(path + ": unknown map format, expected .bt or .ot");
   const std::string tmp = path + ".tmp";
+  QuietStderr quiet;  // OctoMap reports "Writing N nodes..." there
   const bool ok = binary ? tree_->writeBinaryConst(tmp) : tree_->write(tmp);
   if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) {
     std::remove(tmp.c_str());

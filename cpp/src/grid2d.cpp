@@ -1,0 +1,359 @@
+// Grid2D and the 2D ray geometry of §3.3.1, §3.3.2 and §3.3.5.
+#include "ess/grid2d.hpp"
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+#include <limits>
+#include <queue>
+#include <stdexcept>
+#include <unordered_set>
+
+namespace ess {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
+constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+const double kCost[8] = {1, 1, 1, 1, M_SQRT2, M_SQRT2, M_SQRT2, M_SQRT2};
+
+Cells toCells(const std::vector<int32_t>& xy) {
+  Cells cells(xy.size() / 2, 2);
+  std::copy(xy.begin(), xy.end(), cells.data());
+  return cells;
+}
+
+// Felzenszwalb–Huttenlocher 1D squared Euclidean distance transform of f (0 at sources, a
+// large finite value elsewhere) into d; v and z are scratch of sizes n and n + 1.
+void distanceTransform1d(const double* f, int n, double* d, int* v, double* z) {
+  int k = 0;
+  v[0] = 0;
+  z[0] = -kInf;
+  z[1] = kInf;
+  for (int q = 1; q < n; ++q) {
+    double s;
+    while (true) {
+      const int p = v[k];
+      s = ((f[q] + double(q) * q) - (f[p] + double(p) * p)) / (2.0 * (q - p));
+      if (s > z[k]) break;
+      --k;  // z[0] = -inf, so k never drops below 0
+    }
+    ++k;
+    v[k] = q;
+    z[k] = s;
+    z[k + 1] = kInf;
+  }
+  k = 0;
+  for (int q = 0; q < n; ++q) {
+    while (z[k + 1] < q) ++k;
+    d[q] = double(q - v[k]) * (q - v[k]) + f[v[k]];
+  }
+}
+
+}  // namespace
+
+Cells bresenhamLine(int x0, int y0, int x1, int y1) {
+  // Integer all-octant form: err tracks both axes, so no octant switch is needed.
+  const int dx = std::abs(x1 - x0), dy = -std::abs(y1 - y0);
+  const int sx = x0 < x1 ? 1 : -1, sy = y0 < y1 ? 1 : -1;
+  Cells cells(std::max(dx, -dy) + 1, 2);
+  int err = dx + dy;
+  for (int i = 0;; ++i) {
+    cells(i, 0) = x0;
+    cells(i, 1) = y0;
+    if (x0 == x1 && y0 == y1) break;
+    const int e2 = 2 * err;
+    if (e2 >= dy) err += dy, x0 += sx;
+    if (e2 <= dx) err += dx, y0 += sy;
+  }
+  return cells;
+}
+
+Cells circlePointsAngle(double radius, double step_deg) {
+  if (!(step_deg > 0.0) || !(radius >= 0.0)) throw std::invalid_argument("step must be > 0");
+  // The tolerance keeps exact lattice values (R sin 180° = -1e-16 R) in their own cell.
+  const double tol = 1e-9 * std::max(1.0, radius);
+  std::vector<int32_t> xy;
+  std::unordered_set<int64_t> seen;
+  for (int64_t i = 0;; ++i) {
+    const double deg = -180.0 + double(i) * step_deg;
+    if (deg >= 180.0 - 1e-9) break;
+    const double theta = deg * M_PI / 180.0;
+    const int32_t x = int32_t(std::floor(radius * std::cos(theta) + tol));
+    const int32_t y = int32_t(std::floor(radius * std::sin(theta) + tol));
+    if (seen.insert((int64_t(x) << 32) ^ uint32_t(y)).second) xy.insert(xy.end(), {x, y});
+  }
+  return toCells(xy);
+}
+
+Cells circlePointsBresenham(int radius) {
+  if (radius < 0) throw std::invalid_argument("radius must be >= 0");
+  std::vector<std::pair<int, int>> pts;
+  for (int x = 0, y = radius, d = 1 - radius; x <= y;) {  // octant 0 <= x <= y
+    for (int s : {1, -1})
+      for (int t : {1, -1}) pts.insert(pts.end(), {{s * x, t * y}, {s * y, t * x}});
+    ++x;
+    if (d < 0) {
+      d += 2 * x + 1;
+    } else {
+      --y;
+      d += 2 * (x - y) + 1;
+    }
+  }
+  auto angle = [](const std::pair<int, int>& p) {
+    const double a = std::atan2(double(p.second), double(p.first));
+    return a >= M_PI ? -M_PI : a;  // start at -180° as the angle-increment version
+  };
+  std::sort(pts.begin(), pts.end(), [&](const auto& a, const auto& b) {
+    return angle(a) < angle(b) || (angle(a) == angle(b) && a < b);
+  });
+  pts.erase(std::unique(pts.begin(), pts.end()), pts.end());
+  std::vector<int32_t> xy;
+  for (const auto& p : pts) xy.insert(xy.end(), {p.first, p.second});
+  return toCells(xy);
+}
+
+RayOffsets rayOffsets(const CellsRef& endpoints) {
+  RayOffsets rays;
+  std::vector<int32_t> xy;
+  for (Eigen::Index i = 0; i < endpoints.rows(); ++i) {
+    const Cells line = bresenhamLine(0, 0, endpoints(i, 0), endpoints(i, 1));
+    xy.insert(xy.end(), line.data(), line.data() + line.size());
+    rays.starts.push_back(int64_t(xy.size() / 2));
+  }
+  rays.offsets = toCells(xy);
+  return rays;
+}
+
+Grid2D::Grid2D(int width, int height, double resolution, double origin_x, double origin_y,
+               uint8_t fill)
+    : width_(width), height_(height), resolution_(resolution), origin_x_(origin_x),
+      origin_y_(origin_y) {
+  if (width < 0 || height < 0 || !(resolution > 0.0))
+    throw std::invalid_argument("Grid2D needs width, height >= 0 and resolution > 0");
+  data_.assign(size_t(width) * size_t(height), fill);
+}
+
+Grid2D Grid2D::fromOcTree(const octomap::OcTree& tree, double z_min, double z_max) {
+  const double res = tree.getResolution();
+  const int depth = int(tree.getTreeDepth());
+  const int center = 1 << (depth - 1);  // OcTree's tree_max_val (key of coordinate 0)
+  // Keys of the layers whose centres (k - center + 0.5) res lie in [z_min, z_max]; the 1e-9
+  // keeps a centre sitting exactly on a bound inside despite rounding.
+  const int kz_lo = int(std::ceil(z_min / res - 0.5 - 1e-9)) + center;
+  const int kz_hi = int(std::floor(z_max / res - 0.5 + 1e-9)) + center;
+  struct Leaf {
+    int x, y, size;
+    bool occupied;
+  };
+  std::vector<Leaf> band;
+  int x_lo = INT_MAX, y_lo = INT_MAX, x_hi = INT_MIN, y_hi = INT_MIN;
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    // A pruned (coarser) leaf covers size^3 finest voxels from its lower-corner index key.
+    const octomap::OcTreeKey k = it.getIndexKey();
+    const int size = 1 << (depth - int(it.getDepth()));
+    x_lo = std::min(x_lo, int(k[0]));
+    y_lo = std::min(y_lo, int(k[1]));
+    x_hi = std::max(x_hi, int(k[0]) + size - 1);
+    y_hi = std::max(y_hi, int(k[1]) + size - 1);
+    if (int(k[2]) <= kz_hi && int(k[2]) + size - 1 >= kz_lo)
+      band.push_back({int(k[0]), int(k[1]), size, tree.isNodeOccupied(*it)});
+  }
+  if (x_lo > x_hi) return Grid2D(0, 0, res, 0.0, 0.0);
+  Grid2D grid(x_hi - x_lo + 1, y_hi - y_lo + 1, res, (x_lo - center) * res,
+              (y_lo - center) * res);
+  for (const Leaf& leaf : band) {
+    const uint8_t value = leaf.occupied ? kOccupiedCell : kFreeCell;
+    for (int y = leaf.y - y_lo; y < leaf.y - y_lo + leaf.size; ++y) {
+      uint8_t* row = grid.data() + grid.index(0, y);
+      for (int x = leaf.x - x_lo; x < leaf.x - x_lo + leaf.size; ++x)
+        if (value == kOccupiedCell || row[x] == kUnknownCell) row[x] = value;
+    }
+  }
+  return grid;
+}
+
+size_t Grid2D::count(uint8_t value) const {
+  return size_t(std::count(data_.begin(), data_.end(), value));
+}
+
+Eigen::Vector2i Grid2D::worldToCell(double x, double y) const {
+  return {int(std::floor((x - origin_x_) / resolution_)),
+          int(std::floor((y - origin_y_) / resolution_))};
+}
+
+Eigen::Vector2d Grid2D::cellToWorld(int x, int y) const {
+  return {origin_x_ + (x + 0.5) * resolution_, origin_y_ + (y + 0.5) * resolution_};
+}
+
+Grid2D Grid2D::inflated(double radius, bool unknown_as_occupied) const {
+  // Squared distance (cells) to the nearest source: columns first, then rows.
+  const double big = 1e20;
+  std::vector<double> cols(size()), dist(size());
+#pragma omp parallel
+  {
+    const int n = std::max(width_, height_);
+    std::vector<double> f(n), d(n), z(n + 1);
+    std::vector<int> v(n);
+#pragma omp for
+    for (int x = 0; x < width_; ++x) {
+      for (int y = 0; y < height_; ++y) {
+        const uint8_t c = data_[index(x, y)];
+        const bool source = c == kOccupiedCell || (unknown_as_occupied && c == kUnknownCell);
+        f[y] = source ? 0.0 : big;
+      }
+      distanceTransform1d(f.data(), height_, d.data(), v.data(), z.data());
+      for (int y = 0; y < height_; ++y) cols[index(x, y)] = d[y];
+    }
+#pragma omp for
+    for (int y = 0; y < height_; ++y)
+      distanceTransform1d(&cols[index(0, y)], width_, &dist[index(0, y)], v.data(), z.data());
+  }
+  Grid2D out = *this;
+  const double r = radius / resolution_;
+  const double r2 = r * r + 1e-9;  // a centre exactly at the radius is inside the disk
+  for (size_t i = 0; i < size(); ++i)
+    if (dist[i] <= r2) out.data_[i] = kOccupiedCell;
+  return out;
+}
+
+std::vector<uint8_t> Grid2D::reachable(int sx, int sy) const {
+  std::vector<uint8_t> mask(size(), 0);
+  if (!isFree(sx, sy)) return mask;
+  std::vector<int64_t> stack{index(sx, sy)};
+  mask[stack.back()] = 1;
+  while (!stack.empty()) {
+    const int64_t i = stack.back();
+    stack.pop_back();
+    const int x = int(i % width_), y = int(i / width_);
+    for (int k = 0; k < 8; ++k) {
+      const int nx = x + kDx[k], ny = y + kDy[k];
+      if (!isFree(nx, ny) || mask[index(nx, ny)]) continue;
+      mask[index(nx, ny)] = 1;
+      stack.push_back(index(nx, ny));
+    }
+  }
+  return mask;
+}
+
+void Grid2D::dijkstra(int64_t source, const std::vector<int64_t>& targets,
+                      std::vector<double>& dist, std::vector<int64_t>* parent) const {
+  dist.assign(size(), kInf);
+  if (parent) parent->assign(size(), -1);
+  if (source < 0 || source >= int64_t(size()) || data_[source] != kFreeCell) return;
+  // Early exit once every free target is settled (the pairwise matrix needs only those).
+  std::vector<uint8_t> is_target(targets.empty() ? 0 : size(), 0);
+  size_t remaining = 0;
+  for (int64_t t : targets)
+    if (t >= 0 && t < int64_t(size()) && data_[t] == kFreeCell && !is_target[t])
+      is_target[t] = 1, ++remaining;
+  if (!targets.empty() && remaining == 0) return;
+  using Item = std::pair<double, int64_t>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
+  dist[source] = 0.0;
+  queue.push({0.0, source});
+  while (!queue.empty()) {
+    const auto [d, i] = queue.top();
+    queue.pop();
+    if (d > dist[i]) continue;  // stale entry
+    if (!targets.empty() && is_target[i] && --remaining == 0) return;
+    const int x = int(i % width_), y = int(i / width_);
+    for (int k = 0; k < 8; ++k) {
+      const int nx = x + kDx[k], ny = y + kDy[k];
+      if (!isFree(nx, ny)) continue;
+      const int64_t j = index(nx, ny);
+      if (d + kCost[k] < dist[j]) {
+        dist[j] = d + kCost[k];
+        if (parent) (*parent)[j] = i;
+        queue.push({dist[j], j});
+      }
+    }
+  }
+}
+
+std::vector<double> Grid2D::distancesFrom(int sx, int sy) const {
+  std::vector<double> dist;
+  dijkstra(inside(sx, sy) ? index(sx, sy) : -1, {}, dist, nullptr);
+  return dist;
+}
+
+Cells Grid2D::shortestPath(int sx, int sy, int gx, int gy) const {
+  if (!isFree(sx, sy) || !isFree(gx, gy)) return Cells(0, 2);
+  std::vector<double> dist;
+  std::vector<int64_t> parent;
+  dijkstra(index(sx, sy), {index(gx, gy)}, dist, &parent);
+  std::vector<int32_t> xy;
+  if (std::isinf(dist[index(gx, gy)])) return Cells(0, 2);
+  for (int64_t i = index(gx, gy); i >= 0; i = parent[i])
+    xy.insert(xy.end(), {int32_t(i % width_), int32_t(i / width_)});
+  Cells path = toCells(xy);
+  return path.colwise().reverse().eval();
+}
+
+Eigen::MatrixXd Grid2D::pairwiseDistances(const CellsRef& cells) const {
+  const int n = int(cells.rows());
+  std::vector<int64_t> idx(n);
+  for (int i = 0; i < n; ++i)
+    idx[i] = inside(cells(i, 0), cells(i, 1)) ? index(cells(i, 0), cells(i, 1)) : -1;
+  Eigen::MatrixXd out = Eigen::MatrixXd::Constant(n, n, kInf);
+  // Row i solves only j > i and mirrors it, so the matrix is exactly symmetric.
+#pragma omp parallel for schedule(dynamic)
+  for (int i = 0; i < n; ++i) {
+    out(i, i) = 0.0;
+    std::vector<int64_t> targets(idx.begin() + i + 1, idx.end());
+    if (targets.empty() || idx[i] < 0) continue;
+    std::vector<double> dist;
+    dijkstra(idx[i], targets, dist, nullptr);
+    for (int j = i + 1; j < n; ++j) out(i, j) = out(j, i) = idx[j] < 0 ? kInf : dist[idx[j]];
+  }
+  return out;
+}
+
+std::vector<int64_t> Grid2D::visitedCells(int x, int y, const RayOffsets& rays,
+                                          double min_range) const {
+  // §3.3.2, as we read it: each ray is walked from the SP until it leaves the grid, ends, or
+  // reaches the first occupied cell, which is included. If that occupied cell is closer than
+  // the minimum range (centre-to-centre) the scanner could not see it, so none of the ray's
+  // cells are added; otherwise all traversed cells are, near ones included (the thesis keeps
+  // "all traversed points"). Unknown cells are traversed like free ones (the prior is binary).
+  std::vector<int64_t> out;
+  if (!inside(x, y) || rays.offsets.rows() == 0) return out;
+  const int ext = rays.offsets.cwiseAbs().maxCoeff();
+  const int x0 = std::max(0, x - ext), x1 = std::min(width_ - 1, x + ext);
+  const int y0 = std::max(0, y - ext), y1 = std::min(height_ - 1, y + ext);
+  const int ww = x1 - x0 + 1;
+  std::vector<uint8_t> seen(size_t(ww) * size_t(y1 - y0 + 1), 0);  // window, no sort needed
+  const double min2 = std::pow(min_range / resolution_, 2);
+  std::vector<int64_t> ray;
+  for (size_t r = 0; r < rays.numRays(); ++r) {
+    ray.clear();
+    bool keep = true;
+    for (int64_t k = rays.starts[r]; k < rays.starts[r + 1]; ++k) {
+      const int dx = rays.offsets(k, 0), dy = rays.offsets(k, 1);
+      if (!inside(x + dx, y + dy)) break;
+      ray.push_back(int64_t(y + dy - y0) * ww + (x + dx - x0));
+      if (at(x + dx, y + dy) == kOccupiedCell) {
+        keep = double(dx) * dx + double(dy) * dy >= min2;
+        break;
+      }
+    }
+    if (keep)
+      for (int64_t w : ray) seen[w] = 1;
+  }
+  for (int wy = y0; wy <= y1; ++wy)
+    for (int wx = x0; wx <= x1; ++wx)
+      if (seen[size_t(wy - y0) * ww + (wx - x0)]) out.push_back(index(wx, wy));
+  return out;
+}
+
+std::vector<std::vector<int64_t>> Grid2D::visitedCellsBatch(const CellsRef& positions,
+                                                            const RayOffsets& rays,
+                                                            double min_range) const {
+  std::vector<std::vector<int64_t>> out(positions.rows());
+#pragma omp parallel for schedule(dynamic)
+  for (Eigen::Index i = 0; i < positions.rows(); ++i)
+    out[i] = visitedCells(positions(i, 0), positions(i, 1), rays, min_range);
+  return out;
+}
+
+}  // namespace ess

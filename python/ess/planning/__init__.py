@@ -1,0 +1,1 @@
+"""The ESS algorithm (thesis chapter 3): grid2d, candidates, visibility, selection, ordering."""
