@@ -4,6 +4,12 @@ Sampling is vectorised (no per-point Python) and done in chunks of faces so ~10^
 fit in memory as float32. Each face gets floor(area * density) points plus one more with
 probability equal to the remainder: unbiased like a multinomial draw, but with far less
 clumping, and the total stays within a fraction of a percent of area * density.
+
+Points are stored as float32 (as OctoMap and PCL hold them). Rounding to float32 moves a point
+by up to half an ulp, which moves points of a face lying exactly on a voxel boundary (common:
+layouts use round numbers) into the neighbour voxel. Given the model's resolution, each point
+is nudged by an ulp or two so that its voxel is the one the voxelizer gave its float64
+original, and "every reference point lies in an occupied voxel" holds exactly.
 """
 
 from __future__ import annotations
@@ -19,6 +25,22 @@ from ess.fileio import atomic_path
 # One row of the PLY body; the names are the PLY property names.
 PLY_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("object_id", "<i4")])
 _CHUNK_POINTS = 2_000_000  # bounds the float64 temporaries to ~100 MB
+# voxelize_triangles tests voxel boxes shifted down by 1e-9 voxel: a point that close below a
+# voxel face belongs to the voxel above, so its intended key is floor(c / res + 1e-9).
+_VOXEL_EPS = 1e-9
+
+
+def _keep_voxels(p64: np.ndarray, p32: np.ndarray, resolution: float) -> None:
+    """Nudges p32 (in place) by ulps until floor(p32 / res) == the voxelizer's key of p64."""
+    inv = 1.0 / resolution  # OctoMap's coordToKey multiplies by 1/res
+    want = np.floor(p64 * inv + _VOXEL_EPS)
+    for _ in range(8):  # |p32 - p64| <= 1/2 ulp, so one or two steps suffice
+        have = np.floor(p32.astype(np.float64) * inv)
+        bad = have != want
+        if not bad.any():
+            return
+        toward = np.where(have[bad] < want[bad], np.inf, -np.inf).astype(np.float32)
+        p32[bad] = np.nextafter(p32[bad], toward)
 
 
 def face_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -34,11 +56,13 @@ def sample_surface(
     rng: np.random.Generator,
     face_ids: np.ndarray | None = None,
     face_mask: np.ndarray | None = None,
+    resolution: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Samples the triangles uniformly at `density` points/m².
 
     Returns (points (N,3) float32, ids (N,) int32) where ids[i] = face_ids[face of point i]
-    (0 when face_ids is None). Faces with face_mask False are not sampled.
+    (0 when face_ids is None). Faces with face_mask False are not sampled. With `resolution`,
+    each float32 point stays in its float64 original's voxel (see the module doc).
     """
     if not density > 0:
         raise InputError(f"density must be > 0 points/m², got {density}", field="density")
@@ -69,7 +93,10 @@ def sample_surface(
             flip = r.sum(axis=1) > 1.0
             r[flip] = 1.0 - r[flip]
             p = tri[:, 0] + r[:, :1] * (tri[:, 1] - tri[:, 0]) + r[:, 1:] * (tri[:, 2] - tri[:, 0])
-            points[start_pt : start_pt + n] = p
+            p32 = p.astype(np.float32)
+            if resolution is not None:
+                _keep_voxels(p, p32, resolution)
+            points[start_pt : start_pt + n] = p32
             ids[start_pt : start_pt + n] = face_ids[which]
         start_face, start_pt = end_face, start_pt + n
     return points, ids

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import trimesh
 
+from ess.world.templates import template_kind
+
 # Negative ids of the shell parts (objects.csv rows use 0..N-1).
 SHELL_IDS = {"floor": -1, "wall_xmin": -2, "wall_xmax": -3, "wall_ymin": -4, "wall_ymax": -5,
              "roof": -6}
@@ -71,12 +73,6 @@ class Scene:
         """The whole scene as one mesh (vertices not merged, face order = arrays())."""
         vertices, faces, _, _ = self.arrays()
         return trimesh.Trimesh(vertices, faces, process=False)
-
-
-def template_kind(template: str) -> str:
-    """Kind of a template: its (file stem) name up to the last '_' (manipulator_b -> manipulator)."""
-    stem = template.replace("\\", "/").rsplit("/", 1)[-1].split(".", 1)[0]
-    return stem.rsplit("_", 1)[0] if "_" in stem else stem
 
 
 def shell_parts(origin, hall_size, thickness: float = DEFAULT_SHELL_THICKNESS) -> list[ScenePart]:

@@ -114,7 +114,8 @@ def export_sdf(scene: Scene, world_dir: str | os.PathLike, world_name: str = "es
             for kind in ("visual", "collision"):
                 el = _sub(link, kind, name=f"{part.name}_{kind}")
                 _sub(el, "pose", _pose(*centre))
-                _sub(_sub(_sub(el, "geometry"), "box"), "size", " ".join(f"{v:.9g}" for v in extents))
+                size = " ".join(f"{v:.9g}" for v in extents)
+                _sub(_sub(_sub(el, "geometry"), "box"), "size", size)
 
     ET.indent(sdf)
     path = world_dir / "world.sdf"

@@ -48,8 +48,8 @@ def plot_topview(scene: Scene, layout, path: str | os.PathLike, title: str | Non
     ax = fig.add_subplot(1, 1, 1)
 
     kinds = sorted({o.kind for o in scene.objects})
-    cmap = matplotlib.colormaps["tab20"]
-    colour = {k: cmap(i % 20) for i, k in enumerate(kinds)}
+    cmap = matplotlib.colormaps["tab10" if len(kinds) <= 10 else "tab20"]
+    colour = {k: cmap(i % cmap.N) for i, k in enumerate(kinds)}
     counts = Counter(o.kind for o in scene.objects)
     # Tall objects last, so that they are drawn over low ones (cable channels under robots).
     for obj in sorted(scene.objects, key=lambda o: float(o.vertices[:, 2].max())):
@@ -81,4 +81,4 @@ def plot_topview(scene: Scene, layout, path: str | os.PathLike, title: str | Non
                  f"{size[0]:g} × {size[1]:g} × {size[2]:g} m")
     fig.tight_layout()
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png")
+        fig.savefig(tmp, format="png", bbox_inches="tight")

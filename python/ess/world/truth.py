@@ -95,7 +95,17 @@ def build_truth(occupied_keys: np.ndarray, resolution: float, hall_min, hall_max
                          "is inside an object's voxel", path=layout_path, field="start")
     # 6-connectivity: free space must not leak through diagonal gaps a ray could not pass.
     components, _ = ndimage.label(~occ)
-    free = components == components[tuple(s)]
+    mine = components[tuple(s)]
+    sizes = np.bincount(components.ravel())
+    sizes[0] = 0  # label 0 = occupied voxels
+    # The air of a hall is by far its largest open space; a smaller one holding the start is
+    # the inside of a machine or a closed room, from which no scan could see the hall.
+    if sizes[mine] < sizes.max():
+        raise InputError(f"start {tuple(start.round(3))} (at sensor height {sensor_height} m) "
+                         f"lies in an enclosed space of {sizes[mine]} voxels, not in the hall's "
+                         f"open space of {sizes.max()} voxels (inside an object?)",
+                         path=layout_path, field="start")
+    free = components == mine
     del components
     labels = np.full(dims, INTERIOR, np.int8)
     labels[free] = FREE
