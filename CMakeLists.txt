@@ -1,5 +1,11 @@
 # ESS: C++ core (ess_core), its pybind11 module (ess._core) and the GoogleTest suite.
 cmake_minimum_required(VERSION 3.18)
+# PCL's config still uses FindBoost and <Pkg>_ROOT variables; keep their old meaning quietly.
+foreach(policy CMP0144 CMP0167)
+  if(POLICY ${policy})
+    cmake_policy(SET ${policy} OLD)
+  endif()
+endforeach()
 project(ess VERSION ${SKBUILD_PROJECT_VERSION} LANGUAGES CXX)
 if(NOT PROJECT_VERSION)
   set(PROJECT_VERSION 0.1.0)
