@@ -1,15 +1,9 @@
 # ESS: C++ core (ess_core), its pybind11 module (ess._core) and the GoogleTest suite.
 cmake_minimum_required(VERSION 3.18)
-# PCL's config still uses FindBoost and <Pkg>_ROOT variables; keep their old meaning quietly.
-foreach(policy CMP0144 CMP0167)
-  if(POLICY ${policy})
-    cmake_policy(SET ${policy} OLD)
-  endif()
-endforeach()
-project(ess VERSION ${SKBUILD_PROJECT_VERSION} LANGUAGES CXX)
-if(NOT PROJECT_VERSION)
-  set(PROJECT_VERSION 0.1.0)
-endif()
+# One version for everything: the package's __version__.
+file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/python/ess/__init__.py ESS_VERSION_LINE REGEX "^__version__")
+string(REGEX MATCH "[0-9]+\\.[0-9]+\\.[0-9]+" ESS_VERSION ${ESS_VERSION_LINE})
+project(ess VERSION ${ESS_VERSION} LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
