@@ -156,9 +156,16 @@ def _cmd_demo(args) -> None:
 
 
 def _print_report(out: Path, report: dict) -> None:
-    print(f"world folder: {out}")
-    for key, value in report.items():
-        print(f"  {key}: {value}")
+    counts, truth = report["counts"], report["counts"]["truth"]
+    print(f"world folder: {out}  ({report['timings_s']['total']:.1f} s)")
+    print(f"  {counts['objects']} objects of {len(counts['kinds'])} kinds, "
+          f"{counts['faces']:,} faces, {counts['surface_area_m2']:,.0f} m² of surface")
+    print(f"  reference.ply: {counts['reference_points']:,} points at {report['density']:g} /m²")
+    print(f"  model.bt: {counts['model_voxels']:,} occupied voxels at {report['resolution']:g} m")
+    print(f"  truth.npz: {truth['occupied']:,} occupied, {truth['free']:,} free, "
+          f"{truth['interior']:,} interior voxels")
+    files = sorted(f for f in report["sizes_bytes"] if "/" not in f)
+    print(f"  files: {', '.join(files)}, meshes/")
 
 
 COMMANDS = {

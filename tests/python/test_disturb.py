@@ -1,0 +1,124 @@
+"""Disturbed layouts (Table 4.3, §4.1.2) on the bundled factory hall."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ess.errors import InputError
+from ess.world.disturb import (STRUCTURE_KINDS, THESIS_VERSIONS, ExplicitShift, disturb_layout,
+                               explicit_shifts_like_thesis, movable_indices, shift_count)
+from ess.world.layout import Layout, Placement, load_layout, save_layout
+
+HALL = Path(__file__).resolve().parents[2] / "config" / "worlds" / "factory_hall.csv"
+
+
+@pytest.fixture(scope="module")
+def hall() -> Layout:
+    return load_layout(HALL)
+
+
+def _shifted(layout: Layout) -> list[str]:
+    return [o.name for o in layout.objects if o.shift is not None]
+
+
+def test_table_4_3_versions():
+    assert THESIS_VERSIONS == {"small": (1 / 3, 0.01), "medium": (2 / 3, 0.25), "big": (1.0, 1.0)}
+
+
+def test_same_seed_same_result(hall):
+    a = disturb_layout(hall, 2 / 3, 0.25, np.random.default_rng(7))
+    b = disturb_layout(hall, 2 / 3, 0.25, np.random.default_rng(7))
+    c = disturb_layout(hall, 2 / 3, 0.25, np.random.default_rng(8))
+    assert a.objects == b.objects
+    assert a.objects != c.objects
+    assert hall.objects == load_layout(HALL).objects  # the input is left alone
+
+
+@pytest.mark.parametrize("version", sorted(THESIS_VERSIONS))
+def test_moves_round_ratio_n_equipment(hall, version):
+    ratio, sigma = THESIS_VERSIONS[version]
+    moved = disturb_layout(hall, ratio, sigma, np.random.default_rng(1))
+    eligible = [o for o in hall.objects if o.kind not in STRUCTURE_KINDS]
+    assert len(eligible) == len(movable_indices(hall)) == 94
+    expected = math.floor(ratio * len(eligible) + 0.5)
+    assert shift_count(ratio, len(eligible)) == expected
+    shifted = {o.name: o for o in moved.objects if o.shift is not None}
+    assert sum(o.kind not in STRUCTURE_KINDS for o in shifted.values()) == expected
+    by_name = {o.name: o for o in hall.objects}
+    for o in moved.objects:
+        ref = by_name[o.name]
+        if o.kind in ("fence", "cable_channel"):
+            assert o == ref  # structure never moves
+        if o.shift is None:
+            assert o == ref
+            continue
+        dx, dy, dz, dyaw = o.shift
+        assert (o.x - dx, o.y - dy) == pytest.approx((ref.x, ref.y), abs=1e-12)
+        assert (dz, dyaw, o.z, o.yaw) == (0.0, 0.0, ref.z, ref.yaw)  # x-y only (§4.1.2)
+
+
+def test_pedestal_goes_with_its_robot(hall):
+    moved = disturb_layout(hall, 1.0, 0.25, np.random.default_rng(3))
+    robots = {o.name: o for o in moved.objects if o.kind == "manipulator" and o.z > 0}
+    assert len(robots) == 32
+    for o in moved.objects:
+        if o.kind != "pedestal":
+            continue
+        robot = robots[o.name.replace("pedestal", "robot")]
+        assert o.shift == pytest.approx(robot.shift, abs=1e-12)
+
+
+def test_empirical_sigma():
+    # 400 closets in a big hall: 800 shift components
+    objects = [Placement(f"c{i}", 5.0 + (i % 20) * 4.0, 5.0 + (i // 20) * 4.0, 0.0, 0.0, 0.0,
+                         0.0, "closet_a") for i in range(400)]
+    layout = Layout((100.0, 100.0, 5.0), 0.1, (1.0, 1.0), objects)
+    moved = disturb_layout(layout, 1.0, 0.25, np.random.default_rng(11))
+    d = np.array([o.shift[:2] for o in moved.objects]).ravel()
+    assert len(d) >= 200
+    assert abs(d.std() - 0.25) < 0.2 * 0.25
+    assert abs(d.mean()) < 3 * 0.25 / math.sqrt(len(d))
+
+
+def test_thesis_explicit_shifts(hall):
+    shifts = explicit_shifts_like_thesis(hall, np.random.default_rng(5))
+    kinds = [hall.get(s.name).kind for s in shifts]
+    assert len(shifts) == 9 and len(set(s.name for s in shifts)) == 9
+    assert kinds.count("manipulator") == 3 and kinds.count("lifter") == 4
+    assert not set(kinds) & STRUCTURE_KINDS
+    for s in shifts:
+        moved_axes = [abs(v) for v in (s.dx, s.dy) if v != 0.0]
+        assert moved_axes and all(0.1 <= v <= 0.2 for v in moved_axes) and s.dyaw == 0.0
+    moved = disturb_layout(hall, 0.0, 0.25, np.random.default_rng(0), explicit=shifts)
+    equipment = [o for o in moved.objects if o.shift is not None and o.kind != "pedestal"]
+    assert sorted(o.name for o in equipment) == sorted(s.name for s in shifts)
+    for s in shifts:
+        o, ref = moved.get(s.name), hall.get(s.name)
+        assert o.shift == pytest.approx((s.dx, s.dy, 0.0, 0.0))
+        assert (o.x, o.y) == pytest.approx((ref.x + s.dx, ref.y + s.dy))
+
+
+def test_explicit_yaw_and_accumulation(hall, tmp_path):
+    once = disturb_layout(hall, 0.0, 0.0, np.random.default_rng(0),
+                          [ExplicitShift("lifter1", 0.1, 0.0, 5.0)])
+    twice = disturb_layout(once, 0.0, 0.0, np.random.default_rng(0),
+                           [ExplicitShift("lifter1", 0.05, -0.2)])
+    o = twice.get("lifter1")
+    assert o.shift == pytest.approx((0.15, -0.2, 0.0, 5.0))  # relative to the reference
+    assert o.yaw == pytest.approx(hall.get("lifter1").yaw + 5.0)
+    save_layout(twice, tmp_path / "moved.csv")  # the shift survives the file
+    assert load_layout(tmp_path / "moved.csv").get("lifter1") == o
+
+
+def test_bad_arguments(hall):
+    rng = np.random.default_rng(0)
+    with pytest.raises(InputError, match="no_such_robot"):
+        disturb_layout(hall, 0.0, 0.1, rng, [ExplicitShift("no_such_robot", 0.1, 0.1)])
+    with pytest.raises(InputError, match="ratio"):
+        disturb_layout(hall, 1.5, 0.1, rng)
+    with pytest.raises(InputError, match="sigma"):
+        disturb_layout(hall, 0.5, -1.0, rng)
