@@ -1,7 +1,7 @@
 # ESS: C++ core (ess_core), its pybind11 module (ess._core) and the GoogleTest suite.
 cmake_minimum_required(VERSION 3.18)
-# One version for everything: the package's __version__.
-file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/python/ess/__init__.py ESS_VERSION_LINE REGEX "^__version__")
+# One version for everything: pyproject.toml's.
+file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/pyproject.toml ESS_VERSION_LINE REGEX "^version = ")
 string(REGEX MATCH "[0-9]+\\.[0-9]+\\.[0-9]+" ESS_VERSION ${ESS_VERSION_LINE})
 project(ess VERSION ${ESS_VERSION} LANGUAGES CXX)
 

@@ -1,3 +1,8 @@
 """ESS — Exploration by Static Scans."""
 
-__version__ = "0.1.0"
+from importlib.metadata import PackageNotFoundError, version
+
+try:
+    __version__ = version("ess")  # pyproject.toml holds the one version number
+except PackageNotFoundError:  # running from a source tree that was never installed
+    __version__ = "0.0.0+source"
