@@ -7,6 +7,7 @@
 #include <pybind11/stl.h>
 
 #include "ess/occupancy_map.hpp"
+#include "ray_outputs.hpp"
 
 namespace py = pybind11;
 using ess::DenseGrid;
@@ -61,14 +62,9 @@ void define_dense_grid(py::module_& m) {
       .def("cast_rays",
            [](const DenseGrid& g, const ess::PointsRef& origins, const ess::PointsRef& directions,
               double max_range, bool ignore_unknown, int threads) {
-             DenseGrid::RayHits r;
-             {
-               py::gil_scoped_release release;
-               r = g.castRays(origins, directions, max_range, ignore_unknown, threads);
-             }
-             py::array_t<bool> hit(r.hit.size());
-             std::copy(r.hit.begin(), r.hit.end(), hit.mutable_data());
-             return py::make_tuple(hit, r.end);
+             return castRaysInto(directions.rows(), [&](ess::DenseGrid::RayHits out) {
+               g.castRays(origins, directions, max_range, ignore_unknown, threads, out);
+             });
            },
            py::arg("origins"), py::arg("directions"), py::arg("max_range") = -1.0,
            py::arg("ignore_unknown") = false, py::arg("threads") = 0)

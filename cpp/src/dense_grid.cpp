@@ -13,9 +13,30 @@ DenseGrid::DenseGrid(double resolution, const octomap::OcTreeKey& min_key,
                      const std::array<int, 3>& dims)
     : resolution_(resolution), resolution_factor_(1.0 / resolution), min_key_(min_key), dims_(dims) {
   for (int d = 0; d < 3; ++d)
-    if (dims[d] < 0 || int(min_key[d]) + dims[d] > 65536)
-      throw std::invalid_argument("DenseGrid box outside the 16-bit key range");
+    // Keys 0 and 65535 stay outside, so a ray inside the grid can never overflow the key range.
+    if (dims[d] < 0 || (dims[d] > 0 && (min_key[d] < 1 || int(min_key[d]) + dims[d] > 65535)))
+      throw std::invalid_argument("DenseGrid box must lie within keys 1..65534");
   data_.assign(size_t(dims[0]) * dims[1] * dims[2], int8_t(kUnknown));
+  rebuildBrickFlags();
+}
+
+void DenseGrid::rebuildBrickFlags() {
+  for (int d = 0; d < 3; ++d) brick_dims_[d] = (dims_[d] + (1 << kBrickShift) - 1) >> kBrickShift;
+  brick_flags_.assign(size_t(brick_dims_[0]) * brick_dims_[1] * brick_dims_[2], 0);
+  size_t i = 0;
+  for (int z = 0; z < dims_[2]; ++z)
+    for (int y = 0; y < dims_[1]; ++y)
+      for (int x = 0; x < dims_[0]; ++x, ++i) {
+        const int8_t s = data_[i];
+        if (s == kFree) continue;
+        brick_flags_[brickIndex(x, y, z)] |= s == kOccupied ? kBrickHasOccupied : kBrickHasUnknown;
+      }
+}
+
+uint8_t DenseGrid::brickFlags(const octomap::OcTreeKey& key) const {
+  if (!inside(key)) return 0;
+  return brick_flags_[brickIndex(int(key[0]) - min_key_[0], int(key[1]) - min_key_[1],
+                                 int(key[2]) - min_key_[2])];
 }
 
 DenseGrid DenseGrid::fromMap(const OccupancyMap& map, int padding) {
@@ -36,7 +57,7 @@ DenseGrid DenseGrid::fromMap(const OccupancyMap& map, int padding) {
   octomap::OcTreeKey min_key;
   std::array<int, 3> dims;
   for (int d = 0; d < 3; ++d) {
-    const int a = std::max(0, lo[d] - padding), b = std::min(65535, hi[d] + padding);
+    const int a = std::max(1, lo[d] - padding), b = std::min(65534, hi[d] + padding);
     min_key[d] = octomap::key_type(a);
     dims[d] = b - a + 1;
   }
@@ -66,6 +87,7 @@ void DenseGrid::update(const OccupancyMap& map) {
         for (int x = a[0]; x < b[0]; ++x)
           data_[index(octomap::OcTreeKey(x, y, z))] = s;
   }
+  rebuildBrickFlags();
 }
 
 size_t DenseGrid::count(int8_t state) const { return std::count(data_.begin(), data_.end(), state); }
@@ -82,6 +104,11 @@ bool DenseGrid::coordToKeyChecked(const octomap::point3d& p, octomap::OcTreeKey&
 void DenseGrid::set(const octomap::OcTreeKey& key, int8_t state) {
   if (!inside(key)) throw std::out_of_range("DenseGrid::set: key outside the grid");
   data_[index(key)] = state;
+  // Flags may only over-approximate (a set bit means "look closer"), so OR is always safe.
+  if (state != kFree)
+    brick_flags_[brickIndex(int(key[0]) - min_key_[0], int(key[1]) - min_key_[1],
+                            int(key[2]) - min_key_[2])] |=
+        state == kOccupied ? kBrickHasOccupied : kBrickHasUnknown;
 }
 
 std::vector<int8_t> DenseGrid::states(const PointsRef& points) const {

@@ -71,62 +71,88 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
   if (s.step[0] == 0 && s.step[1] == 0 && s.step[2] == 0) return false;
   const double max_range_sq = max_range * max_range;
 
-  // Incremental state: the squared distance terms per axis (float, as OctoMap computes them)
-  // change only on the axis stepped; the grid index and per-axis offsets move by strides.
-  float dist_term[3];
-  int rel[3];
+  // State of the walk, in scalars the compiler keeps in registers.
+  const uint8_t stopping = ignore_unknown ? kBrickHasOccupied : kBrickHasOccupied | kBrickHasUnknown;
+  double t[3] = {s.t_max[0], s.t_max[1], s.t_max[2]};
+  const double* dt = s.t_delta;
+  const int* st = s.step;
+  int k[3] = {key[0], key[1], key[2]};
+  const float o[3] = {origin(0), origin(1), origin(2)};
+  auto exactDistSq = [&]() {
+    double dist_sq = 0.0;  // float terms summed in double, in OctoMap's order
+    for (int j = 0; j < 3; ++j) {
+      const float c = float(keyToCoord(octomap::key_type(k[j])));
+      dist_sq += (c - o[j]) * (c - o[j]);
+    }
+    return dist_sq;
+  };
+  // A voxel entered at ray length t has its centre within t + (√3/2)·res of the origin,
+  // so the exact (float) range test is needed only once the ray is within 2·res of max range.
+  const double exact_from = max_range_set ? max_range - 2.0 * resolution_ : 1e300;
+  auto finish = [&](bool hit) {
+    key = octomap::OcTreeKey(k[0], k[1], k[2]);
+    end = keyToCoord(key);
+    if (hit && hit_key) *hit_key = key;
+    return hit;
+  };
   const std::ptrdiff_t stride[3] = {1, dims_[0], std::ptrdiff_t(dims_[0]) * dims_[1]};
-  for (unsigned j = 0; j < 3; ++j) {
-    const float c = float(keyToCoord(key[j]));
-    dist_term[j] = (c - origin(j)) * (c - origin(j));
-    rel[j] = int(key[j]) - int(min_key_[j]);
-  }
-  bool in_grid = inside(key);
-  std::ptrdiff_t idx = in_grid ? std::ptrdiff_t(index(key)) : 0;
+  const std::ptrdiff_t brick_stride[3] = {1, brick_dims_[0],
+                                          std::ptrdiff_t(brick_dims_[0]) * brick_dims_[1]};
 
   while (true) {
-    const unsigned dim = s.nextDim();
-    if ((s.step[dim] < 0 && key[dim] == 0) || (s.step[dim] > 0 && key[dim] == 2 * kTreeMaxVal - 1)) {
-      end = keyToCoord(key);
-      return false;
-    }
-    key[dim] += s.step[dim];
-    rel[dim] += s.step[dim];
-    s.t_max[dim] += s.t_delta[dim];
-    const float c = float(keyToCoord(key[dim]));
-    dist_term[dim] = (c - origin(dim)) * (c - origin(dim));
-    if (max_range_set) {
-      double dist_sq = 0.0;
-      dist_sq += dist_term[0];
-      dist_sq += dist_term[1];
-      dist_sq += dist_term[2];
-      if (dist_sq > max_range_sq) {
-        end = keyToCoord(key);
-        return false;
+    if (inside(octomap::OcTreeKey(k[0], k[1], k[2]))) {
+      // Fast walk inside the grid. The grid never touches key 0 or 65535 (see fromMap), so
+      // OctoMap's key-overflow test cannot fire here; only the stepped axis can leave the box.
+      int r[3] = {k[0] - min_key_[0], k[1] - min_key_[1], k[2] - min_key_[2]};
+      std::ptrdiff_t idx = std::ptrdiff_t(linear(r[0], r[1], r[2]));
+      std::ptrdiff_t bidx = std::ptrdiff_t(brickIndex(r[0], r[1], r[2]));
+      bool left = false;
+      double t_enter;  // ray length where it entered the current voxel
+      while (!left) {
+        // OctoMap's minimum search, ties included; D is a constant in each branch.
+#define ESS_STEP(D)                                                                    \
+  {                                                                                    \
+    const int before = r[D];                                                           \
+    k[D] += st[D];                                                                     \
+    r[D] += st[D];                                                                     \
+    t_enter = t[D];                                                                    \
+    t[D] += dt[D];                                                                     \
+    idx += st[D] * stride[D];                                                          \
+    if ((before >> kBrickShift) != (r[D] >> kBrickShift)) bidx += st[D] * brick_stride[D]; \
+    left = unsigned(r[D]) >= unsigned(dims_[D]);                                       \
+  }
+        if (t[0] < t[1]) {
+          if (t[0] < t[2]) ESS_STEP(0) else ESS_STEP(2)
+        } else {
+          if (t[1] < t[2]) ESS_STEP(1) else ESS_STEP(2)
+        }
+#undef ESS_STEP
+        if (t_enter > exact_from && exactDistSq() > max_range_sq)
+          return finish(false);
+        if (left) break;
+        if (!(brick_flags_[bidx] & stopping)) continue;
+        const int8_t state = data_[idx];
+        if (state == kOccupied) return finish(true);
+        if (state == kUnknown && !ignore_unknown) return finish(false);
       }
-    }
-    const bool now_in = rel[0] >= 0 && rel[0] < dims_[0] && rel[1] >= 0 && rel[1] < dims_[1] &&
-                        rel[2] >= 0 && rel[2] < dims_[2];
-    if (!now_in) {
-      // Outside the grid all is unknown; with ignore_unknown the ray may still re-enter.
-      in_grid = false;
-      if (!ignore_unknown || leavingForGood(*this, key, s.step)) {
-        end = keyToCoord(key);
-        return false;
-      }
+      // Just left the grid: outside all is unknown.
+      if (!ignore_unknown || leavingForGood(*this, octomap::OcTreeKey(k[0], k[1], k[2]), st))
+        return finish(false);
       continue;
     }
-    idx = in_grid ? idx + s.step[dim] * stride[dim] : std::ptrdiff_t(index(key));
-    in_grid = true;
-    const int8_t st = data_[idx];
-    if (st == kOccupied) {
-      end = keyToCoord(key);
-      if (hit_key) *hit_key = key;
-      return true;
-    }
-    if (st == kUnknown && !ignore_unknown) {
-      end = keyToCoord(key);
-      return false;
+    // Outside the grid (only with ignore_unknown): OctoMap's full step, overflow test included.
+    s.t_max[0] = t[0], s.t_max[1] = t[1], s.t_max[2] = t[2];
+    const unsigned d = s.nextDim();
+    if ((st[d] < 0 && k[d] == 0) || (st[d] > 0 && k[d] == int(2 * kTreeMaxVal - 1)))
+      return finish(false);
+    k[d] += st[d];
+    t[d] += dt[d];
+    if (max_range_set && exactDistSq() > max_range_sq) return finish(false);
+    const octomap::OcTreeKey now(k[0], k[1], k[2]);
+    if (!inside(now)) {
+      if (leavingForGood(*this, now, st)) return finish(false);
+    } else if (state(now) == kOccupied) {
+      return finish(true);  // re-entered the grid right at an obstacle
     }
   }
 }
@@ -171,18 +197,15 @@ bool DenseGrid::computeRayKeys(const octomap::point3d& origin, const octomap::po
 namespace {
 
 template <class CastOne>
-DenseGrid::RayHits castMany(const PointsRef& origins, const PointsRef& directions, int threads,
-                            CastOne cast_one) {
+void castMany(const PointsRef& origins, const PointsRef& directions, int threads,
+              DenseGrid::RayHits out, CastOne cast_one) {
   const Eigen::Index n = directions.rows();
   const bool one_origin = origins.rows() == 1;
   if (!one_origin && origins.rows() != n)
     throw std::invalid_argument("origins must be (1,3) or as many rows as directions");
-  DenseGrid::RayHits out;
-  out.hit.assign(n, 0);
-  out.end.setZero(n, 3);
 #ifdef _OPENMP
   const int nthreads = threads > 0 ? threads : omp_get_max_threads();
-#pragma omp parallel for schedule(dynamic, 256) num_threads(nthreads)
+#pragma omp parallel for schedule(dynamic, 1024) num_threads(nthreads)
 #endif
   for (Eigen::Index i = 0; i < n; ++i) {
     const Eigen::Index o = one_origin ? 0 : i;
@@ -190,29 +213,28 @@ DenseGrid::RayHits castMany(const PointsRef& origins, const PointsRef& direction
     const octomap::point3d dir(float(directions(i, 0)), float(directions(i, 1)), float(directions(i, 2)));
     octomap::point3d end;
     out.hit[i] = cast_one(origin, dir, end) ? 1 : 0;
-    out.end.row(i) << end.x(), end.y(), end.z();
+    out.end[3 * i] = end.x(), out.end[3 * i + 1] = end.y(), out.end[3 * i + 2] = end.z();
   }
-  return out;
 }
 
 }  // namespace
 
-DenseGrid::RayHits DenseGrid::castRays(const PointsRef& origins, const PointsRef& directions,
-                                       double max_range, bool ignore_unknown, int threads) const {
-  return castMany(origins, directions, threads,
-                  [&](const octomap::point3d& o, const octomap::point3d& d, octomap::point3d& e) {
-                    return castRay(o, d, e, ignore_unknown, max_range);
-                  });
+void DenseGrid::castRays(const PointsRef& origins, const PointsRef& directions, double max_range,
+                         bool ignore_unknown, int threads, RayHits out) const {
+  castMany(origins, directions, threads, out,
+           [&](const octomap::point3d& o, const octomap::point3d& d, octomap::point3d& e) {
+             return castRay(o, d, e, ignore_unknown, max_range);
+           });
 }
 
-DenseGrid::RayHits castRaysOcTree(const OccupancyMap& map, const PointsRef& origins,
-                                  const PointsRef& directions, double max_range,
-                                  bool ignore_unknown, int threads) {
+void castRaysOcTree(const OccupancyMap& map, const PointsRef& origins,
+                    const PointsRef& directions, double max_range, bool ignore_unknown,
+                    int threads, DenseGrid::RayHits out) {
   const octomap::OcTree& tree = map.tree();
-  return castMany(origins, directions, threads,
-                  [&](const octomap::point3d& o, const octomap::point3d& d, octomap::point3d& e) {
-                    return tree.castRay(o, d, e, ignore_unknown, max_range);
-                  });
+  castMany(origins, directions, threads, out,
+           [&](const octomap::point3d& o, const octomap::point3d& d, octomap::point3d& e) {
+             return tree.castRay(o, d, e, ignore_unknown, max_range);
+           });
 }
 
 }  // namespace ess

@@ -51,6 +51,8 @@ class DenseGrid {
     return inside(key) ? data_[index(key)] : int8_t(kUnknown);
   }
   void set(const octomap::OcTreeKey& key, int8_t state);
+  // Brick flags (see below) of the brick holding the key; 0 outside the grid.
+  uint8_t brickFlags(const octomap::OcTreeKey& key) const;
   std::vector<int8_t> states(const PointsRef& points) const;
 
   // Same contract as OccupancyOcTreeBase::castRay: true and `end` = centre of the first
@@ -66,16 +68,29 @@ class DenseGrid {
                       octomap::KeyRay& ray) const;
 
   // Many rays at once, in parallel (threads <= 0: all). Origins are (1,3) or (N,3).
+  // Results are written in place: hit[i] (0/1) and end[3i..3i+2], for N = directions.rows().
   struct RayHits {
-    std::vector<uint8_t> hit;
-    Points end;
+    uint8_t* hit;
+    double* end;
   };
-  RayHits castRays(const PointsRef& origins, const PointsRef& directions, double max_range,
-                   bool ignore_unknown, int threads = 0) const;
+  void castRays(const PointsRef& origins, const PointsRef& directions, double max_range,
+                bool ignore_unknown, int threads, RayHits out) const;
 
   static constexpr unsigned kTreeMaxVal = 32768;
+  static constexpr int kBrickShift = 3;  // bricks of 8 x 8 x 8 voxels
+  static constexpr uint8_t kBrickHasOccupied = 1, kBrickHasUnknown = 2;
 
  private:
+  size_t linear(int rx, int ry, int rz) const {
+    return size_t(rx) + size_t(dims_[0]) * (size_t(ry) + size_t(dims_[1]) * size_t(rz));
+  }
+  size_t brickIndex(int rx, int ry, int rz) const {
+    return size_t(rx >> kBrickShift) +
+           size_t(brick_dims_[0]) *
+               (size_t(ry >> kBrickShift) + size_t(brick_dims_[1]) * size_t(rz >> kBrickShift));
+  }
+  void rebuildBrickFlags();
+
   size_t index(const octomap::OcTreeKey& key) const {
     return size_t(int(key[0]) - min_key_[0]) +
            size_t(dims_[0]) * (size_t(int(key[1]) - min_key_[1]) +
@@ -87,11 +102,16 @@ class DenseGrid {
   octomap::OcTreeKey min_key_;
   std::array<int, 3> dims_;
   std::vector<int8_t> data_;
+  // Per brick: does it hold an occupied / an unknown voxel? A ray reads these few kilobytes
+  // (cache-resident) first and the full grid only inside bricks that can stop it, which is
+  // what makes long rays through the empty air of a hall cheap.
+  std::array<int, 3> brick_dims_;
+  std::vector<uint8_t> brick_flags_;
 };
 
 // The reference: the same batch through OcTree::castRay.
-DenseGrid::RayHits castRaysOcTree(const OccupancyMap& map, const PointsRef& origins,
-                                  const PointsRef& directions, double max_range,
-                                  bool ignore_unknown, int threads = 0);
+void castRaysOcTree(const OccupancyMap& map, const PointsRef& origins,
+                    const PointsRef& directions, double max_range, bool ignore_unknown,
+                    int threads, DenseGrid::RayHits out);
 
 }  // namespace ess
