@@ -56,10 +56,16 @@ void compareOnMap(const std::string& name, int n_rays) {
   std::normal_distribution<float> normal;
   std::uniform_real_distribution<float> jitter(-0.5f * float(res), 0.5f * float(res));
   int mismatches = 0, ties = 0, hits = 0, ray_key_mismatches = 0;
+  // Every fourth ray starts outside the map's box (up to 3 m out), to cover rays entering it.
+  const auto [lo, hi] = map.bounds();
+  std::uniform_real_distribution<float> ux(float(lo.x()) - 3, float(hi.x()) + 3),
+      uy(float(lo.y()) - 3, float(hi.y()) + 3), uz(float(lo.z()) - 3, float(hi.z()) + 3);
   for (int r = 0; r < n_rays; ++r) {
     const auto c = free.row(pick(rng));
-    const octomap::point3d origin(float(c(0)) + jitter(rng), float(c(1)) + jitter(rng),
-                                  float(c(2)) + jitter(rng));
+    const octomap::point3d origin =
+        r % 4 == 3 ? octomap::point3d(ux(rng), uy(rng), uz(rng))
+                   : octomap::point3d(float(c(0)) + jitter(rng), float(c(1)) + jitter(rng),
+                                      float(c(2)) + jitter(rng));
     const octomap::point3d dir(normal(rng), normal(rng), normal(rng));
     const bool ignore_unknown = (r % 2) == 1;
     octomap::point3d end_tree, end_grid;

@@ -61,3 +61,24 @@ def test_dense_traversal_equals_castray_on_real_map(real_map):
     for i in range(200):
         end = origins[i] + 5.0 * dirs[i] / np.linalg.norm(dirs[i])
         np.testing.assert_array_equal(m.ray_keys(origins[i], end), grid.ray_keys(origins[i], end))
+
+
+def test_dense_traversal_on_sparse_occupied_only_map():
+    """Like a prior model: occupied voxels only, rays pass unknown space up to a max range."""
+    rng = np.random.default_rng(11)
+    m = OccupancyMap(0.1)
+    # floor, a wall and scattered boxes of a 20 x 12 x 4 m room
+    floor = np.stack(np.meshgrid(np.arange(0, 20, 0.1), np.arange(0, 12, 0.1), [0.05]), -1)
+    wall = np.stack(np.meshgrid([19.95], np.arange(0, 12, 0.1), np.arange(0, 4, 0.1)), -1)
+    boxes = rng.uniform([1, 1, 0], [19, 11, 3], size=(3000, 3))
+    for part in (floor, wall, boxes):
+        m.set_occupied(part.reshape(-1, 3))
+    grid = DenseGrid.from_map(m)
+    origins = rng.uniform([0.5, 0.5, 0.5], [19.5, 11.5, 2.0], size=(30000, 3))
+    dirs = rng.normal(size=(30000, 3))
+    for max_range in (3.0, 12.0, -1.0):
+        h1, e1 = m.cast_rays(origins, dirs, max_range, True)
+        h2, e2 = grid.cast_rays(origins, dirs, max_range, True)
+        np.testing.assert_array_equal(h1, h2)
+        np.testing.assert_allclose(e1[h1], e2[h1], atol=1e-6)
+        assert 0.05 < h1.mean() < 1.0
