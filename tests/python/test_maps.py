@@ -76,9 +76,10 @@ def test_dense_traversal_on_sparse_occupied_only_map():
     grid = DenseGrid.from_map(m)
     origins = rng.uniform([0.5, 0.5, 0.5], [19.5, 11.5, 2.0], size=(30000, 3))
     dirs = rng.normal(size=(30000, 3))
-    for max_range in (3.0, 12.0, -1.0):
-        h1, e1 = m.cast_rays(origins, dirs, max_range, True)
-        h2, e2 = grid.cast_rays(origins, dirs, max_range, True)
+    # Without a max range OctoMap walks escaping rays to its key limit: fewer rays there.
+    for max_range, n in ((3.0, 30000), (12.0, 30000), (-1.0, 1000)):
+        h1, e1 = m.cast_rays(origins[:n], dirs[:n], max_range, True)
+        h2, e2 = grid.cast_rays(origins[:n], dirs[:n], max_range, True)
         np.testing.assert_array_equal(h1, h2)
         np.testing.assert_allclose(e1[h1], e2[h1], atol=1e-6)
         assert 0.05 < h1.mean() < 1.0
