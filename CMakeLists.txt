@@ -36,6 +36,8 @@ if(ESS_BUILD_PYTHON)
     ESS_OCTOMAP_VERSION="${OCTOMAP_VERSION}"
     ESS_PCL_VERSION="${PCL_VERSION}")
   install(TARGETS _core LIBRARY DESTINATION ess)
+  # The default configuration and the bundled sample halls travel with the package.
+  install(DIRECTORY config/ DESTINATION ess/config)
 endif()
 
 if(ESS_BUILD_TESTS)

@@ -10,7 +10,11 @@ from pathlib import Path
 from ess import __version__
 from ess.errors import InputError
 
-SAMPLE_HALL = Path(__file__).resolve().parents[2] / "config" / "worlds" / "factory_hall.csv"
+
+
+# Reference cloud density of the demo hall: 400 points/m² (one per 5 × 5 cm) keeps the folder
+# near 50 MB; `ess world build --density 10000` gives the thesis' 1 point/cm².
+DEMO_DENSITY = 400.0
 
 
 def _version() -> str:
@@ -145,14 +149,19 @@ def _cmd_map_info(args) -> None:
 
 
 def _cmd_demo(args) -> None:
+    from ess.resources import config_path
     from ess.world.build import build_world
 
+    sample_hall = config_path("worlds", "factory_hall.csv")
     hall = args.output / "hall"
-    if (hall / "model.bt").is_file() and (hall / "model.bt").stat().st_mtime > SAMPLE_HALL.stat().st_mtime:
+    built = hall / "model.bt"
+    if built.is_file() and built.stat().st_mtime > sample_hall.stat().st_mtime:
         print(f"sample hall already built: {hall}")
     else:
-        report = build_world(SAMPLE_HALL, hall, density=400.0, progress=True)
+        report = build_world(sample_hall, hall, density=DEMO_DENSITY, progress=True)
         _print_report(hall, report)
+    print(f"look at: {hall / 'topview.png'} (top view), {hall / 'scene.obj'} (any mesh viewer), "
+          f"{hall / 'world.sdf'} (gz sim)")
 
 
 def _print_report(out: Path, report: dict) -> None:
