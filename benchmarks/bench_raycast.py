@@ -18,7 +18,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from ess.maps import DenseGrid, OccupancyMap
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -110,7 +109,8 @@ def main() -> int:
             continue
         results[name] = r = bench_map(name, *loaded, args.rays)
         print(f"{name:14s} castRay {r['castray_rays_per_s']:>10,} rays/s  dense "
-              f"{r['dense_rays_per_s']:>11,} rays/s  ratio 1 thread {r['ratio_single_thread']:5.1f}x"
+              f"{r['dense_rays_per_s']:>11,} rays/s  "
+              f"ratio 1 thread {r['ratio_single_thread']:5.1f}x"
               f"  {r['threads']} threads {r['ratio_all_threads']:5.1f}x  "
               f"mismatch {r['hit_mismatch_fraction']:.2e}")
     if args.json:

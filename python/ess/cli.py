@@ -10,8 +10,6 @@ from pathlib import Path
 from ess import __version__
 from ess.errors import InputError
 
-
-
 # Reference cloud density of the demo hall: 400 points/m² (one per 5 × 5 cm) keeps the folder
 # near 50 MB; `ess world build --density 10000` gives the thesis' 1 point/cm².
 DEMO_DENSITY = 400.0
@@ -143,9 +141,11 @@ def _cmd_map_info(args) -> None:
     occupancy = OccupancyMap.read(args.map)
     lo, hi = occupancy.bounds()
     grid = DenseGrid.from_map(occupancy, padding=0)
-    print(f"{args.map}: resolution {occupancy.resolution:g} m, {occupancy.num_leaf_nodes():,} leaves")
-    print(f"  bounds: [{lo[0]:.2f}, {lo[1]:.2f}, {lo[2]:.2f}] .. [{hi[0]:.2f}, {hi[1]:.2f}, {hi[2]:.2f}] m")
-    print(f"  voxels: {grid.count(OCCUPIED):,} occupied, {grid.count(FREE):,} free, grid {grid.dims}")
+    print(f"{args.map}: resolution {occupancy.resolution:g} m, "
+          f"{occupancy.num_leaf_nodes():,} leaves")
+    print("  bounds: [{:.2f}, {:.2f}, {:.2f}] .. [{:.2f}, {:.2f}, {:.2f}] m".format(*lo, *hi))
+    print(f"  voxels: {grid.count(OCCUPIED):,} occupied, {grid.count(FREE):,} free, "
+          f"grid {grid.dims}")
 
 
 def _cmd_demo(args) -> None:

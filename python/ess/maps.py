@@ -23,7 +23,28 @@ def as_points(points, name: str = "points") -> np.ndarray:
     return arr
 
 
-class OccupancyMap:
+class _RayCasting:
+    """Batched rays, the same call on the OcTree (reference) and on the dense snapshot."""
+
+    _raw = None
+
+    def cast_rays(self, origins, directions, max_range: float = -1.0,
+                  ignore_unknown: bool = False, threads: int = 0):
+        """For each direction (from one origin or one per ray): (hit mask, end points).
+
+        A hit ends at the centre of the first occupied voxel; a ray stops without a hit at
+        unknown space (unless ignore_unknown) or beyond max_range (> 0). threads 0: all.
+        """
+        return self._raw.cast_rays(as_points(origins, "origins"),
+                                   as_points(directions, "directions"),
+                                   max_range, ignore_unknown, threads)
+
+    def ray_keys(self, origin, end) -> np.ndarray:
+        """OctoMap keys of the voxels from origin up to, not including, end's voxel."""
+        return self._raw.ray_keys(np.asarray(origin, float), np.asarray(end, float))
+
+
+class OccupancyMap(_RayCasting):
     """An OctoMap OcTree: occupied / free / unknown voxels at one resolution."""
 
     def __init__(self, resolution: float | None = None, *, _raw=None):
@@ -34,7 +55,7 @@ class OccupancyMap:
         self._raw = _raw
 
     @classmethod
-    def read(cls, path: str | os.PathLike) -> "OccupancyMap":
+    def read(cls, path: str | os.PathLike) -> OccupancyMap:
         path = Path(path)
         if not path.is_file():
             raise InputError("no such map file (expected an OctoMap .bt or .ot)", path=path)
@@ -82,24 +103,15 @@ class OccupancyMap:
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         return self._raw.bounds()
 
-    def cast_rays(self, origins, directions, max_range: float = -1.0,
-                  ignore_unknown: bool = False, threads: int = 0):
-        """OctoMap's castRay for each direction: (hit mask, end points)."""
-        return self._raw.cast_rays(as_points(origins, "origins"), as_points(directions, "directions"),
-                                   max_range, ignore_unknown, threads)
 
-    def ray_keys(self, origin, end) -> np.ndarray:
-        return self._raw.ray_keys(np.asarray(origin, float), np.asarray(end, float))
-
-
-class DenseGrid:
+class DenseGrid(_RayCasting):
     """Flat snapshot of an OccupancyMap for fast ray traversal (same voxels as castRay)."""
 
     def __init__(self, raw):
         self._raw = raw
 
     @classmethod
-    def from_map(cls, occupancy_map: OccupancyMap, padding: int = 1) -> "DenseGrid":
+    def from_map(cls, occupancy_map: OccupancyMap, padding: int = 1) -> DenseGrid:
         return cls(_core._DenseGrid.from_map(occupancy_map._raw, padding))
 
     def update(self, occupancy_map: OccupancyMap) -> None:
@@ -127,11 +139,3 @@ class DenseGrid:
     def states(self, points) -> np.ndarray:
         return self._raw.states(as_points(points))
 
-    def cast_rays(self, origins, directions, max_range: float = -1.0,
-                  ignore_unknown: bool = False, threads: int = 0):
-        """Amanatides–Woo traversal for each direction: (hit mask, end points)."""
-        return self._raw.cast_rays(as_points(origins, "origins"), as_points(directions, "directions"),
-                                   max_range, ignore_unknown, threads)
-
-    def ray_keys(self, origin, end) -> np.ndarray:
-        return self._raw.ray_keys(np.asarray(origin, float), np.asarray(end, float))

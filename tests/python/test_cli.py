@@ -2,7 +2,6 @@ import subprocess
 import sys
 
 import pytest
-
 from ess import __version__, _core
 from ess.cli import main
 
@@ -24,7 +23,10 @@ def test_map_info_on_real_map(real_map, capsys):
     assert "resolution 0.08 m" in out and "185,673 occupied" in out
 
 
-@pytest.mark.parametrize("content", [b"", b"# Octomap OcTree binary file\nid OcTree\nres 0.1\ndata\n\x01"])
+TRUNCATED = b"# Octomap OcTree binary file\nid OcTree\nres 0.1\ndata\n\x01"
+
+
+@pytest.mark.parametrize("content", [b"", TRUNCATED])
 def test_corrupt_map_is_one_line_and_status_2(tmp_path, content):
     bad = tmp_path / "corrupt.bt"
     bad.write_bytes(content)

@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from ess.world.layout import load_layout
 
 ROOT = Path(__file__).resolve().parents[2]

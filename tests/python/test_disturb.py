@@ -7,10 +7,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from ess.errors import InputError
-from ess.world.disturb import (STRUCTURE_KINDS, THESIS_VERSIONS, ExplicitShift, disturb_layout,
-                               explicit_shifts_like_thesis, movable_indices, shift_count)
+from ess.world.disturb import (
+    STRUCTURE_KINDS,
+    THESIS_VERSIONS,
+    ExplicitShift,
+    disturb_layout,
+    explicit_shifts_like_thesis,
+    movable_indices,
+    shift_count,
+)
 from ess.world.layout import Layout, Placement, load_layout, save_layout
 
 HALL = Path(__file__).resolve().parents[2] / "config" / "worlds" / "factory_hall.csv"

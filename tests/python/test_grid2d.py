@@ -4,7 +4,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from ess.planning.grid2d import (
     FREE,
     OCCUPIED,

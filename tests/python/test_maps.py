@@ -1,6 +1,5 @@
 import numpy as np
 import pytest
-
 from ess.errors import InputError
 from ess.maps import FREE, OCCUPIED, UNKNOWN, DenseGrid, OccupancyMap
 

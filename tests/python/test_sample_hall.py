@@ -8,12 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from matplotlib.path import Path as Polygon
-from scipy import ndimage
-
 from ess.world.layout import Layout, load_layout, save_layout
 from ess.world.sample_hall import factory_cell, factory_hall
 from ess.world.templates import footprint, make_template
+from matplotlib.path import Path as Polygon
+from scipy import ndimage
 
 WORLDS = Path(__file__).resolve().parents[2] / "config" / "worlds"
 A2_COUNTS = {"manipulator": 43, "car_body_holder": 8, "type_tag_reader": 8, "lifter": 4,

@@ -10,12 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from scipy.spatial.transform import Rotation
-
 from ess.errors import InputError
 from ess.world import sdf_import
 from ess.world.layout import load_layout
 from ess.world.sdf_import import import_sdf, read_sdf_world
+from scipy.spatial.transform import Rotation
 
 AWS = Path(__file__).resolve().parents[2] / ".." / "shared/data/real/aws_small_warehouse"
 WORLD = AWS / "worlds" / "no_roof_small_warehouse.world"

@@ -5,10 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
-
 from ess.errors import InputError
-from ess.world.templates import (KINDS, footprint, load_template, make_template, template_kind,
-                                 template_names)
+from ess.world.templates import (
+    KINDS,
+    footprint,
+    load_template,
+    make_template,
+    template_kind,
+    template_names,
+)
 
 # kind -> (longer horizontal side, shorter horizontal side, height) ranges in metres
 DIMENSIONS = {

@@ -4,7 +4,6 @@ import time
 
 import numpy as np
 import pytest
-
 from ess import _core
 
 KEY0 = 32768

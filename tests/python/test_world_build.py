@@ -8,7 +8,6 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 import trimesh
-
 from ess import _core
 from ess.errors import InputError
 from ess.maps import OCCUPIED, OccupancyMap

@@ -8,7 +8,7 @@ straight step, √2 per diagonal); multiply by ``resolution`` for metres.
 from __future__ import annotations
 
 import os
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
@@ -69,7 +69,7 @@ class RayOffsets:
 
     @classmethod
     def for_range(cls, max_range: float, resolution: float, step_deg: float = 1.0,
-                  method: str = "angle") -> "RayOffsets":
+                  method: str = "angle") -> RayOffsets:
         """Rays of a scanner of `max_range` metres on a grid of `resolution` metres."""
         if not resolution > 0:
             raise ValueError(f"resolution: expected > 0 m, got {resolution}")
@@ -109,13 +109,13 @@ class Grid2D:
                                              ox, oy)
 
     @classmethod
-    def _wrap(cls, raw: "_core._Grid2D") -> "Grid2D":
+    def _wrap(cls, raw: _core._Grid2D) -> Grid2D:
         grid = cls.__new__(cls)
         grid._raw = raw
         return grid
 
     @classmethod
-    def from_octree(cls, source, z_min: float = 0.1, z_max: float = 0.9) -> "Grid2D":
+    def from_octree(cls, source, z_min: float = 0.1, z_max: float = 0.9) -> Grid2D:
         """§3.3.1 projection of a 3D model over z ∈ [z_min, z_max] (voxel centres).
 
         source: a .bt/.ot path, an ``ess.maps.OccupancyMap`` or its raw ``_OccupancyMap``.
@@ -164,7 +164,7 @@ class Grid2D:
     def count(self, value: int) -> int:
         return int(self._raw.count(int(value)))
 
-    def copy(self) -> "Grid2D":
+    def copy(self) -> Grid2D:
         return Grid2D._wrap(self._raw.copy())
 
     def world_to_cell(self, xy: np.ndarray) -> np.ndarray:
@@ -183,14 +183,14 @@ class Grid2D:
         c = _cells(cells, "cells")
         return (c[:, 0] >= 0) & (c[:, 1] >= 0) & (c[:, 0] < self.width) & (c[:, 1] < self.height)
 
-    def with_unknown_as(self, value: int) -> "Grid2D":
+    def with_unknown_as(self, value: int) -> Grid2D:
         """A copy where unknown cells become `value` (the thesis' grid is binary)."""
         out = self.copy()
         out.data[out.data == UNKNOWN] = value
         return out
 
     # --- §3.3.1 ---------------------------------------------------------------------------
-    def inflate(self, radius: float, unknown_as_occupied: bool = False) -> "Grid2D":
+    def inflate(self, radius: float, unknown_as_occupied: bool = False) -> Grid2D:
         """Dilation by a disk of `radius` metres (cell centres within radius of an obstacle)."""
         if not radius >= 0:
             raise ValueError(f"radius: expected >= 0 m, got {radius}")

@@ -21,7 +21,9 @@ from tqdm import tqdm
 
 from ess.errors import InputError
 from ess.fileio import atomic_path, output_folder
-from ess.world import reference, scene as scene_mod, sdf_export, topview, truth as truth_mod
+from ess.world import reference, sdf_export, topview
+from ess.world import scene as scene_mod
+from ess.world import truth as truth_mod
 
 log = logging.getLogger(__name__)
 DEFAULT_DENSITY = 10_000.0  # points/m² = 1 point/cm², as the thesis sampled its templates

@@ -19,7 +19,7 @@ import trimesh
 
 from ess.errors import InputError
 from ess.world.sdf_model import ModelLibrary, include_pose, scale_of
-from ess.world.sdf_pose import model_frames, pose_of, pose_matrix
+from ess.world.sdf_pose import model_frames, pose_matrix, pose_of
 
 log = logging.getLogger(__name__)
 # Rx(+90°) takes +y to +z; Ry(-90°) takes +x to +z.

@@ -46,7 +46,7 @@ def is_mesh_path(template: str) -> bool:
     return template.lower().endswith(MESH_SUFFIXES)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _built(name: str) -> trimesh.Trimesh:
     return _BUILDERS[name]()
 
