@@ -5,6 +5,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "ess/clearance.hpp"
 #include "ess/occupancy_map.hpp"
 
 namespace ess {
@@ -17,26 +18,30 @@ DenseGrid::DenseGrid(double resolution, const octomap::OcTreeKey& min_key,
     if (dims[d] < 0 || (dims[d] > 0 && (min_key[d] < 1 || int(min_key[d]) + dims[d] > 65535)))
       throw std::invalid_argument("DenseGrid box must lie within keys 1..65534");
   data_.assign(size_t(dims[0]) * dims[1] * dims[2], int8_t(kUnknown));
-  rebuildBrickFlags();
 }
 
-void DenseGrid::rebuildBrickFlags() {
+void DenseGrid::refreshClearance() {
   for (int d = 0; d < 3; ++d) brick_dims_[d] = (dims_[d] + (1 << kBrickShift) - 1) >> kBrickShift;
-  brick_flags_.assign(size_t(brick_dims_[0]) * brick_dims_[1] * brick_dims_[2], 0);
-  size_t i = 0;
-  for (int z = 0; z < dims_[2]; ++z)
-    for (int y = 0; y < dims_[1]; ++y)
-      for (int x = 0; x < dims_[0]; ++x, ++i) {
-        const int8_t s = data_[i];
-        if (s == kFree) continue;
-        brick_flags_[brickIndex(x, y, z)] |= s == kOccupied ? kBrickHasOccupied : kBrickHasUnknown;
-      }
+  const size_t n_bricks = size_t(brick_dims_[0]) * brick_dims_[1] * brick_dims_[2];
+  for (const bool ignore_unknown : {true, false}) {
+    const std::vector<uint8_t> fine = chessboardClearance(data_, dims_, !ignore_unknown, !ignore_unknown);
+    std::vector<uint8_t>& coarse = ignore_unknown ? clearance_occupied_ : clearance_stopping_;
+    coarse.assign(n_bricks, 255);
+    size_t i = 0;
+    for (int z = 0; z < dims_[2]; ++z)
+      for (int y = 0; y < dims_[1]; ++y)
+        for (int x = 0; x < dims_[0]; ++x, ++i) {
+          uint8_t& c = coarse[brickIndex(x, y, z)];
+          c = std::min(c, fine[i]);
+        }
+  }
+  clearance_valid_ = true;
 }
 
-uint8_t DenseGrid::brickFlags(const octomap::OcTreeKey& key) const {
-  if (!inside(key)) return 0;
-  return brick_flags_[brickIndex(int(key[0]) - min_key_[0], int(key[1]) - min_key_[1],
-                                 int(key[2]) - min_key_[2])];
+uint8_t DenseGrid::clearance(const octomap::OcTreeKey& key, bool ignore_unknown) const {
+  if (!clearance_valid_ || !inside(key)) return 0;
+  return (ignore_unknown ? clearance_occupied_ : clearance_stopping_)[brickIndex(
+      int(key[0]) - min_key_[0], int(key[1]) - min_key_[1], int(key[2]) - min_key_[2])];
 }
 
 DenseGrid DenseGrid::fromMap(const OccupancyMap& map, int padding) {
@@ -87,7 +92,7 @@ void DenseGrid::update(const OccupancyMap& map) {
         for (int x = a[0]; x < b[0]; ++x)
           data_[index(octomap::OcTreeKey(x, y, z))] = s;
   }
-  rebuildBrickFlags();
+  refreshClearance();
 }
 
 size_t DenseGrid::count(int8_t state) const { return std::count(data_.begin(), data_.end(), state); }
@@ -104,11 +109,7 @@ bool DenseGrid::coordToKeyChecked(const octomap::point3d& p, octomap::OcTreeKey&
 void DenseGrid::set(const octomap::OcTreeKey& key, int8_t state) {
   if (!inside(key)) throw std::out_of_range("DenseGrid::set: key outside the grid");
   data_[index(key)] = state;
-  // Flags may only over-approximate (a set bit means "look closer"), so OR is always safe.
-  if (state != kFree)
-    brick_flags_[brickIndex(int(key[0]) - min_key_[0], int(key[1]) - min_key_[1],
-                            int(key[2]) - min_key_[2])] |=
-        state == kOccupied ? kBrickHasOccupied : kBrickHasUnknown;
+  clearance_valid_ = false;
 }
 
 std::vector<int8_t> DenseGrid::states(const PointsRef& points) const {

@@ -71,13 +71,14 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
   if (s.step[0] == 0 && s.step[1] == 0 && s.step[2] == 0) return false;
   const double max_range_sq = max_range * max_range;
 
-  // State of the walk, in scalars the compiler keeps in registers.
-  const uint8_t stopping = ignore_unknown ? kBrickHasOccupied : kBrickHasOccupied | kBrickHasUnknown;
+  // State of the walk, in arrays indexed by constants only, which the compiler keeps in
+  // registers.
   double t[3] = {s.t_max[0], s.t_max[1], s.t_max[2]};
   const double* dt = s.t_delta;
   const int* st = s.step;
   int k[3] = {key[0], key[1], key[2]};
   const float o[3] = {origin(0), origin(1), origin(2)};
+  const double dir[3] = {direction(0), direction(1), direction(2)};
   auto exactDistSq = [&]() {
     double dist_sq = 0.0;  // float terms summed in double, in OctoMap's order
     for (int j = 0; j < 3; ++j) {
@@ -86,8 +87,9 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
     }
     return dist_sq;
   };
-  // A voxel entered at ray length t has its centre within t + (√3/2)·res of the origin,
-  // so the exact (float) range test is needed only once the ray is within 2·res of max range.
+  // A voxel entered at ray length t has its centre within t + (√3/2)·res of the origin, so
+  // OctoMap's exact (float) range test is needed only within 2·res of max range, and no jump
+  // may land beyond that.
   const double exact_from = max_range_set ? max_range - 2.0 * resolution_ : 1e300;
   auto finish = [&](bool hit) {
     key = octomap::OcTreeKey(k[0], k[1], k[2]);
@@ -95,31 +97,51 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
     if (hit && hit_key) *hit_key = key;
     return hit;
   };
+  const uint8_t* clear = !clearance_valid_ ? nullptr
+                         : ignore_unknown  ? clearance_occupied_.data()
+                                           : clearance_stopping_.data();
+  // Ray length per voxel along the fastest-moving axis: a jump of (c - 1) voxels.
+  const double jump_unit =
+      resolution_ / std::max(std::max(std::fabs(dir[0]), std::fabs(dir[1])), std::fabs(dir[2]));
   const std::ptrdiff_t stride[3] = {1, dims_[0], std::ptrdiff_t(dims_[0]) * dims_[1]};
-  const std::ptrdiff_t brick_stride[3] = {1, brick_dims_[0],
-                                          std::ptrdiff_t(brick_dims_[0]) * brick_dims_[1]};
+  double t_enter = 0.0;  // ray length where the walk entered the current voxel
 
   while (true) {
     if (inside(octomap::OcTreeKey(k[0], k[1], k[2]))) {
-      // Fast walk inside the grid. The grid never touches key 0 or 65535 (see fromMap), so
+      // Walk inside the grid. The grid never touches key 0 or 65535 (see the constructor), so
       // OctoMap's key-overflow test cannot fire here; only the stepped axis can leave the box.
       int r[3] = {k[0] - min_key_[0], k[1] - min_key_[1], k[2] - min_key_[2]};
       std::ptrdiff_t idx = std::ptrdiff_t(linear(r[0], r[1], r[2]));
-      std::ptrdiff_t bidx = std::ptrdiff_t(brickIndex(r[0], r[1], r[2]));
       bool left = false;
-      double t_enter;  // ray length where it entered the current voxel
       while (!left) {
-        // OctoMap's minimum search, ties included; D is a constant in each branch.
-#define ESS_STEP(D)                                                                    \
-  {                                                                                    \
-    const int before = r[D];                                                           \
-    k[D] += st[D];                                                                     \
-    r[D] += st[D];                                                                     \
-    t_enter = t[D];                                                                    \
-    t[D] += dt[D];                                                                     \
-    idx += st[D] * stride[D];                                                          \
-    if ((before >> kBrickShift) != (r[D] >> kBrickShift)) bidx += st[D] * brick_stride[D]; \
-    left = unsigned(r[D]) >= unsigned(dims_[D]);                                       \
+        const int c = clear ? clear[brickIndex(r[0], r[1], r[2])] : 0;
+        const double t_jump = t_enter + (c - 1 - 1e-6) * jump_unit;
+        if (c >= 2 && t_jump < exact_from) {
+          // Every voxel within (c - 1) of this brick is clear: restart the walk further on, at
+          // the ray's point there, in the voxel that holds it.
+          for (int j = 0; j < 3; ++j) {
+            const double p = double(o[j]) + t_jump * dir[j];
+            k[j] = int(std::floor(resolution_factor_ * p)) + int(kTreeMaxVal);
+            r[j] = k[j] - min_key_[j];
+            if (st[j] != 0) {
+              const double border = keyToCoord(octomap::key_type(k[j])) + st[j] * resolution_ * 0.5;
+              t[j] = t_jump + (border - p) / dir[j];
+            }
+            left |= unsigned(r[j]) >= unsigned(dims_[j]);
+          }
+          t_enter = t_jump;
+          if (!left) idx = std::ptrdiff_t(linear(r[0], r[1], r[2]));
+          continue;  // the landing voxel is clear too
+        }
+        // One step: OctoMap's minimum search, ties included; D is a constant in each branch.
+#define ESS_STEP(D)                               \
+  {                                               \
+    k[D] += st[D];                                \
+    r[D] += st[D];                                \
+    t_enter = t[D];                               \
+    t[D] += dt[D];                                \
+    idx += st[D] * stride[D];                     \
+    left = unsigned(r[D]) >= unsigned(dims_[D]);  \
   }
         if (t[0] < t[1]) {
           if (t[0] < t[2]) ESS_STEP(0) else ESS_STEP(2)
@@ -127,32 +149,32 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
           if (t[1] < t[2]) ESS_STEP(1) else ESS_STEP(2)
         }
 #undef ESS_STEP
-        if (t_enter > exact_from && exactDistSq() > max_range_sq)
-          return finish(false);
+        if (t_enter > exact_from && exactDistSq() > max_range_sq) return finish(false);
         if (left) break;
-        if (!(brick_flags_[bidx] & stopping)) continue;
         const int8_t state = data_[idx];
         if (state == kOccupied) return finish(true);
         if (state == kUnknown && !ignore_unknown) return finish(false);
       }
-      // Just left the grid: outside all is unknown.
+      // Just left the grid: outside all is unknown, and a ray never re-enters a box it left.
       if (!ignore_unknown || leavingForGood(*this, octomap::OcTreeKey(k[0], k[1], k[2]), st))
         return finish(false);
       continue;
     }
-    // Outside the grid (only with ignore_unknown): OctoMap's full step, overflow test included.
+    // Outside the grid (only with ignore_unknown, before entering it): OctoMap's full step,
+    // overflow and exact range tests included.
     s.t_max[0] = t[0], s.t_max[1] = t[1], s.t_max[2] = t[2];
     const unsigned d = s.nextDim();
     if ((st[d] < 0 && k[d] == 0) || (st[d] > 0 && k[d] == int(2 * kTreeMaxVal - 1)))
       return finish(false);
     k[d] += st[d];
+    t_enter = t[d];
     t[d] += dt[d];
     if (max_range_set && exactDistSq() > max_range_sq) return finish(false);
     const octomap::OcTreeKey now(k[0], k[1], k[2]);
     if (!inside(now)) {
       if (leavingForGood(*this, now, st)) return finish(false);
     } else if (state(now) == kOccupied) {
-      return finish(true);  // re-entered the grid right at an obstacle
+      return finish(true);  // entered the grid right at an obstacle
     }
   }
 }

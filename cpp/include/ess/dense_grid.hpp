@@ -50,14 +50,19 @@ class DenseGrid {
   int8_t state(const octomap::OcTreeKey& key) const {
     return inside(key) ? data_[index(key)] : int8_t(kUnknown);
   }
+  // Sets one voxel. The clearance fields are then stale and castRay walks voxel by voxel
+  // until refreshClearance() (update() refreshes them too).
   void set(const octomap::OcTreeKey& key, int8_t state);
-  // Brick flags (see below) of the brick holding the key; 0 outside the grid.
-  uint8_t brickFlags(const octomap::OcTreeKey& key) const;
+  void refreshClearance();
+  // Clearance (see clearance.hpp) of a voxel for rays that ignore / stop at unknown space.
+  uint8_t clearance(const octomap::OcTreeKey& key, bool ignore_unknown) const;
   std::vector<int8_t> states(const PointsRef& points) const;
 
   // Same contract as OccupancyOcTreeBase::castRay: true and `end` = centre of the first
   // occupied voxel; false on unknown (unless ignore_unknown), beyond max_range (>0) or when
-  // the ray leaves the grid for good (outside the grid everything is unknown).
+  // the ray leaves the grid for good (outside the grid everything is unknown). Across empty
+  // space the walk jumps by the clearance and restarts from the landing point, so the first
+  // hit is OctoMap's except where the ray passes exactly through a voxel edge or corner.
   bool castRay(const octomap::point3d& origin, const octomap::point3d& direction,
                octomap::point3d& end, bool ignore_unknown = false, double max_range = -1.0,
                octomap::OcTreeKey* hit_key = nullptr) const;
@@ -77,19 +82,11 @@ class DenseGrid {
                 bool ignore_unknown, int threads, RayHits out) const;
 
   static constexpr unsigned kTreeMaxVal = 32768;
-  static constexpr int kBrickShift = 3;  // bricks of 8 x 8 x 8 voxels
-  static constexpr uint8_t kBrickHasOccupied = 1, kBrickHasUnknown = 2;
 
  private:
   size_t linear(int rx, int ry, int rz) const {
     return size_t(rx) + size_t(dims_[0]) * (size_t(ry) + size_t(dims_[1]) * size_t(rz));
   }
-  size_t brickIndex(int rx, int ry, int rz) const {
-    return size_t(rx >> kBrickShift) +
-           size_t(brick_dims_[0]) *
-               (size_t(ry >> kBrickShift) + size_t(brick_dims_[1]) * size_t(rz >> kBrickShift));
-  }
-  void rebuildBrickFlags();
 
   size_t index(const octomap::OcTreeKey& key) const {
     return size_t(int(key[0]) - min_key_[0]) +
@@ -102,11 +99,19 @@ class DenseGrid {
   octomap::OcTreeKey min_key_;
   std::array<int, 3> dims_;
   std::vector<int8_t> data_;
-  // Per brick: does it hold an occupied / an unknown voxel? A ray reads these few kilobytes
-  // (cache-resident) first and the full grid only inside bricks that can stop it, which is
-  // what makes long rays through the empty air of a hall cheap.
-  std::array<int, 3> brick_dims_;
-  std::vector<uint8_t> brick_flags_;
+  // Per brick of 4 x 4 x 4 voxels, the smallest chessboard distance (in voxels) from its voxels
+  // to the nearest voxel that stops a ray: occupied only (for ignore_unknown) / occupied,
+  // unknown or outside the grid. Per brick, not per voxel, so that the field stays in cache:
+  // a jump lands far away, and a miss in a per-voxel field costs more than the steps it saves.
+  static constexpr int kBrickShift = 2;
+  size_t brickIndex(int rx, int ry, int rz) const {
+    return size_t(rx >> kBrickShift) +
+           size_t(brick_dims_[0]) *
+               (size_t(ry >> kBrickShift) + size_t(brick_dims_[1]) * size_t(rz >> kBrickShift));
+  }
+  std::array<int, 3> brick_dims_{0, 0, 0};
+  std::vector<uint8_t> clearance_occupied_, clearance_stopping_;
+  bool clearance_valid_ = false;
 };
 
 // The reference: the same batch through OcTree::castRay.
