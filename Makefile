@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 APT_PACKAGES := build-essential cmake ninja-build pkg-config python3 python3-dev python3-venv \
-	liboctomap-dev octomap-tools libpcl-dev libeigen3-dev libgtest-dev libomp-dev
+	liboctomap-dev octomap-tools libpcl-dev libeigen3-dev libgtest-dev
 BUILD_DIR := build/py
 JOBS ?= $(shell nproc)
 
