@@ -1,0 +1,87 @@
+"""Division of the model into k parts processed one after another (thesis §3.4.7).
+
+The thesis leaves the shape of the parts open. We cut the free area into k strips across the
+longer axis of its bounding box (for a hall longer in x: parts side by side in x), because
+strips are what an operator expects ("first the west end, then the middle, ..."), each part
+is reached from the previous one through one boundary, and the order of the parts is simply
+their label. Free cells are taken column by column (rows within a column) and the sequence is
+cut into k runs of equal length, so parts differ by at most one cell; a boundary column may
+be shared by two neighbouring parts, split at a row (a one-step staircase boundary).
+
+How NBS uses the parts is one of ``PART_MODES`` (see ``PartMode``).
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+
+import numpy as np
+
+
+class PartMode(str, Enum):
+    """The two ways of using the parts in the NBS phase (§3.4.7).
+
+    MERGED ('merged'): the division is used in the PK phase only. The PK SPs of all parts
+    are visited in their order (part after part); NBS then starts in the last part and its
+    candidates are not restricted to any part.
+    SEQUENTIAL ('sequential'): the division is used in NBS too. The parts are processed one
+    after another, and while a part is processed the next SP is chosen only among candidates
+    inside that part.
+    """
+
+    MERGED = "merged"
+    SEQUENTIAL = "sequential"
+
+
+PART_MODES: tuple[str, ...] = tuple(m.value for m in PartMode)
+"""Valid values of the part mode: ``("merged", "sequential")`` (see ``PartMode``)."""
+
+
+def divide(free_mask: np.ndarray, k: int) -> np.ndarray:
+    """Labels (H, W) int: 0..k-1 on free cells, -1 elsewhere; k strips of equal free area.
+
+    ``free_mask[y, x]`` is True on free cells (the grid2d convention). The strips are stacked
+    along the longer side of the free cells' bounding box (x on a tie), numbered from the low
+    end. A ValueError when there is no free cell, k < 1, or k exceeds the number of columns
+    (rows) across that axis that hold a free cell (a part must be at least one strip wide).
+    """
+    mask = np.asarray(free_mask)
+    if mask.ndim != 2:
+        raise ValueError(f"free_mask: expected a 2-D (H, W) array, got shape {mask.shape}")
+    mask = mask.astype(bool)
+    if not isinstance(k, (int, np.integer)) or k < 1:
+        raise ValueError(f"k: expected an integer >= 1 parts, got {k!r}")
+    labels = np.full(mask.shape, -1, dtype=np.int64)
+    ys, xs = np.nonzero(mask)
+    if ys.size == 0:
+        raise ValueError("free_mask: no free cell to divide")
+    along_x = np.ptp(xs) >= np.ptp(ys)
+    major, minor = (xs, ys) if along_x else (ys, xs)
+    lines = np.unique(major).size
+    if k > lines:
+        axis = "columns" if along_x else "rows"
+        raise ValueError(f"k = {k} parts, but the free area spans only {lines} {axis} "
+                         f"along its longer axis")
+    order = np.lexsort((minor, major))  # by major coordinate, then minor
+    # Position p of the sequence goes to part floor(p k / N): runs differ by at most one.
+    part = (np.arange(order.size, dtype=np.int64) * k) // order.size
+    labels[ys[order], xs[order]] = part
+    return labels
+
+
+def part_of(labels: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """Part label of each (x, y) cell of the (N, 2) array cells; -1 outside the grid or on
+    cells that are not free."""
+    lab = np.asarray(labels)
+    c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    x, y = c[:, 0], c[:, 1]
+    inside = (x >= 0) & (y >= 0) & (x < lab.shape[1]) & (y < lab.shape[0])
+    out = np.full(len(c), -1, dtype=np.int64)
+    out[inside] = lab[y[inside], x[inside]]
+    return out
+
+
+def part_sizes(labels: np.ndarray, k: int) -> np.ndarray:
+    """Free cells per part, (k,) int64."""
+    lab = np.asarray(labels).ravel()
+    return np.bincount(lab[lab >= 0], minlength=k)
