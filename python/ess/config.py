@@ -1,0 +1,302 @@
+"""Typed configuration: the defaults in config/*.yaml, then the user's file, then command-line
+overrides. Every value is checked; a bad one is named with the file that set it."""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import itertools
+import math
+import operator
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from ess.errors import InputError
+from ess.fileio import atomic_path
+from ess.resources import config_path
+
+
+def _rule(**limits: float) -> Any:
+    """A required dataclass field with numeric limits (gt, ge, le) checked at load time."""
+    return field(metadata=limits)
+
+
+@dataclass(frozen=True)
+class ScannerConfig:
+    name: str
+    h_fov_deg: float = _rule(gt=0, le=360)
+    v_min_deg: float = _rule(ge=-90, le=90)  # elevation from the horizon of the lowest ray
+    v_max_deg: float = _rule(ge=-90, le=90)  # ... and of the highest (+90 = zenith)
+    h_step_deg: float = _rule(gt=0, le=90)
+    v_step_deg: float = _rule(gt=0, le=90)
+    min_range_m: float = _rule(ge=0)
+    max_range_m: float = _rule(gt=0)
+    range_noise_m: float = _rule(ge=0)  # σ of range at min_range_m ...
+    range_noise_far_m: float = _rule(ge=0)  # ... and at max_range_m (linear in between)
+    scan_duration_s: float = _rule(gt=0)
+    height_m: float = _rule(ge=0)  # sensor above the floor
+
+    @property
+    def angular_step_deg(self) -> float:
+        """The one angular step of a scanner with equal steps (the TLS)."""
+        if self.h_step_deg != self.v_step_deg:
+            raise ValueError(f"{self.name}: steps differ ({self.h_step_deg}° × "
+                             f"{self.v_step_deg}°); use h_step_deg and v_step_deg")
+        return self.h_step_deg
+
+    @property
+    def polar_range_deg(self) -> tuple[float, float]:
+        """(φ_min, φ_max) from the zenith, the φ of Eqs. 3.3–3.5."""
+        return 90.0 - self.v_max_deg, 90.0 - self.v_min_deg
+
+    def range_noise_at(self, r: float) -> float:
+        t = min(max((r - self.min_range_m) / (self.max_range_m - self.min_range_m), 0.0), 1.0)
+        return self.range_noise_m + t * (self.range_noise_far_m - self.range_noise_m)
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    length_m: float = _rule(gt=0)
+    width_m: float = _rule(gt=0)
+    safety_margin_m: float = _rule(ge=0)
+    inflation_radius_m: float | None = _rule(ge=0)  # None: derived, see inflation_m
+    speed_m_s: float = _rule(gt=0)
+    accel_m_s2: float = _rule(gt=0)
+
+    @property
+    def inflation_m(self) -> float:
+        """Obstacle inflation: the circumscribed circle (turning on the spot) + margin."""
+        if self.inflation_radius_m is not None:
+            return self.inflation_radius_m
+        return math.hypot(self.length_m / 2, self.width_m / 2) + self.safety_margin_m
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    z_band: tuple[float, float]  # above the floor: projected to the 2D grid (§3.3.1)
+    target_band: tuple[float, float]  # above the floor: 3D voxels that count for coverage
+    floor_z: float | None  # None: detect the floor level
+    candidate_step_m: float = _rule(gt=0)
+    candidate_offset_m: float = _rule(ge=0)
+    max_redraws: int = _rule(ge=0)
+    dims: Literal[2, 3]
+    visibility: Literal["auto", "2d", "tls", "forward"]
+    circle: Literal["angle", "bresenham"]
+    angle_step_2d_deg: float = _rule(gt=0, le=45)
+    angle_step_3d_deg: float = _rule(gt=0, le=45)
+    traversal: Literal["dense", "castray"]
+    sps: int = _rule(ge=1)
+    min_gain: int = _rule(ge=0)
+    first: Literal["start", "best"]
+    parts: int = _rule(ge=1)
+    part_mode: Literal["merged", "sequential"]
+    seed: int = _rule(ge=0)
+
+    @property
+    def visibility_mode(self) -> str:
+        """'auto' resolved: 2D visited cells, or the TLS reverse visibility in 3D."""
+        if self.visibility != "auto":
+            return self.visibility
+        return "2d" if self.dims == 2 else "tls"
+
+
+@dataclass(frozen=True)
+class Config:
+    planner: PlannerConfig
+    robot: RobotConfig
+    tls: ScannerConfig
+    lidar: ScannerConfig
+
+
+SECTIONS = {"planner": PlannerConfig, "robot": RobotConfig, "tls": ScannerConfig,
+            "lidar": ScannerConfig}
+_ORDERED = {ScannerConfig: [("min_range_m", "max_range_m"), ("v_min_deg", "v_max_deg")]}
+_LIMITS = {"gt": (operator.gt, ">"), "ge": (operator.ge, ">="), "le": (operator.le, "<=")}
+_CLI = "command line"
+
+
+def _keys(section: str) -> list[str]:
+    names = [f.name for f in fields(SECTIONS[section])]  # scanners add two shorthands
+    return names + ["preset", "angular_step_deg"] if section in ("tls", "lidar") else names
+
+
+class _Bad(Exception):
+    """A value that does not fit its field; the argument says what was expected."""
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _convert(v: Any, tp: Any, meta: Mapping) -> Any:
+    """`v` checked against the field type `tp` and limits `meta`, as the dataclass holds it."""
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin is Literal:  # the type too: dims 2.0 is not the integer 2
+        if any(type(v) is type(a) and v == a for a in args):
+            return v
+        raise _Bad("one of " + ", ".join(repr(a) for a in args))
+    if origin is types.UnionType:  # X | None
+        try:
+            return None if v is None else _convert(v, args[0], meta)
+        except _Bad as bad:
+            raise _Bad(f"{bad} or null") from None
+    if origin is tuple:
+        if (isinstance(v, (list, tuple)) and len(v) == len(args) and all(map(_number, v))
+                and all(a < b for a, b in zip(v, v[1:]))):
+            return tuple(float(x) for x in v)
+        raise _Bad(f"a list of {len(args)} increasing numbers")
+    if tp is str:
+        if isinstance(v, str) and v:
+            return v
+        raise _Bad("a non-empty string")
+    if (_number(v) and (tp is float or isinstance(v, int))
+            and all(test(v, meta[k]) for k, (test, _) in _LIMITS.items() if k in meta)):
+        return float(v) if tp is float else v
+    limits = " and ".join(f"{op} {meta[k]:g}" for k, (_, op) in _LIMITS.items() if k in meta)
+    raise _Bad(f"{'an integer' if tp is int else 'a number'} {limits}".strip())
+
+
+def _build(section: str, values: dict, sources: dict) -> Any:
+    """The section's dataclass; `sources` maps each key to (file, order in which it was set)."""
+    cls = SECTIONS[section]
+    hints, kw = typing.get_type_hints(cls), {}
+    for f in fields(cls):
+        if f.name not in values:
+            raise InputError("missing key (the bundled defaults are incomplete)",
+                             path=config_path(), field=f"{section}.{f.name}")
+        try:
+            kw[f.name] = _convert(values[f.name], hints[f.name], f.metadata)
+        except _Bad as bad:
+            raise InputError(f"expected {bad}, got {values[f.name]!r}",
+                             path=sources[f.name][0], field=f"{section}.{f.name}") from None
+    checks = [(f"{lo} < {hi}", kw[lo] < kw[hi], f"{kw[lo]:g} >= {kw[hi]:g}", (lo, hi))
+              for lo, hi in _ORDERED.get(cls, [])]
+    if cls is PlannerConfig:  # an explicit visibility must fit the dimension
+        want = "'2d'" if kw["dims"] == 2 else "'tls' or 'forward'"
+        checks.append((f"{want} (or 'auto') with dims {kw['dims']}", kw["visibility"] == "auto"
+                       or (kw["dims"] == 2) == (kw["visibility"] == "2d"),
+                       repr(kw["visibility"]), ("dims", "visibility")))
+    for expected, ok, got, keys in checks:
+        if not ok:  # blame the key that was set last: that is the one the user just changed
+            key = max(keys, key=lambda k: sources[k][1])
+            raise InputError(f"expected {expected}, got {got}", path=sources[key][0],
+                             field=f"{section}.{key}")
+    return cls(**kw)
+
+
+def _read_yaml(path: Path) -> Any:
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return yaml.safe_load(fh)
+    except FileNotFoundError:
+        raise InputError("no such config file", path=path) from None
+    except (OSError, yaml.YAMLError) as exc:
+        raise InputError(f"not readable YAML: {' '.join(str(exc).split())}", path=path) from None
+
+
+def _section_name(name: Any, source: Any, shown: Any = None) -> str:
+    if name not in SECTIONS:
+        raise InputError(f"unknown section; valid sections: {', '.join(SECTIONS)}",
+                         path=source, field=str(name if shown is None else shown))
+    return name
+
+
+class _Layers:
+    """Raw values per section and, per key, the file (or command line) that set it last."""
+
+    def __init__(self, presets: dict, presets_path: Path):
+        self.values: dict = {s: {} for s in SECTIONS}
+        self.sources: dict = {s: {} for s in SECTIONS}
+        self.presets, self.presets_path, self._order = presets, presets_path, itertools.count()
+
+    def set(self, section: str, key: str, value: Any, source: Any) -> None:
+        if key not in _keys(section):
+            raise InputError(f"unknown key; valid keys: {', '.join(_keys(section))}",
+                             path=source, field=f"{section}.{key}")
+        if key == "preset":
+            self.preset(section, value, source)
+        elif key == "angular_step_deg":  # shorthand for equal steps
+            self.set(section, "h_step_deg", value, source)
+            self.set(section, "v_step_deg", value, source)
+        else:
+            self.values[section][key] = value
+            self.sources[section][key] = (source, next(self._order))
+
+    def preset(self, section: str, name: Any, source: Any) -> None:
+        if not isinstance(name, str) or name not in self.presets:
+            raise InputError(f"unknown scanner preset {name!r}; valid presets: "
+                             f"{', '.join(self.presets)}", path=source, field=section)
+        for key, value in {"name": name, **self.presets[name]}.items():
+            self.set(section, key, value, self.presets_path)
+
+    def section(self, section: str, data: Any, source: Any) -> None:
+        scanner = section in ("tls", "lidar")
+        if scanner and isinstance(data, str):
+            return self.preset(section, data, source)
+        if not isinstance(data, dict):
+            raise InputError("expected a mapping of keys" + " or a preset name" * scanner,
+                             path=source, field=section)
+        if "preset" in data:  # the preset first, the other keys refine it
+            self.preset(section, data["preset"], source)
+        for key, value in data.items():
+            if key != "preset":
+                self.set(section, str(key), value, source)
+
+
+def load_config(path: str | Path | None = None, overrides: Mapping | None = None) -> Config:
+    """Defaults, then the file at `path` (sections planner, robot, tls, lidar), then
+    `overrides` ({'planner.sps': 20, 'tls': 'BLK360-0.03'}; None values are skipped, strings
+    are read as YAML so '20' from a command line is the integer 20)."""
+    scanners_path = config_path("scanners.yaml")
+    scanners = _read_yaml(scanners_path)
+    if not isinstance(scanners, dict) or not isinstance(scanners.get("presets"), dict):
+        raise InputError("expected a mapping with 'presets', 'tls', 'lidar'", path=scanners_path)
+    layers = _Layers(scanners["presets"], scanners_path)
+    for section in ("planner", "robot"):
+        layers.section(section, _read_yaml(config_path(f"{section}.yaml")),
+                       config_path(f"{section}.yaml"))
+    for section in ("tls", "lidar"):
+        layers.preset(section, scanners.get(section), scanners_path)
+    if path is not None:
+        data = _read_yaml(Path(path))
+        if not isinstance(data, (dict, type(None))):
+            raise InputError(f"expected a mapping with sections {', '.join(SECTIONS)}",
+                             path=path)
+        for section, value in (data or {}).items():
+            layers.section(_section_name(section, path), value, Path(path))
+    for dotted, value in (overrides or {}).items():
+        section, _, key = str(dotted).partition(".")
+        if value is None:
+            continue
+        if isinstance(value, str) and key not in ("name", "preset", ""):
+            with contextlib.suppress(yaml.YAMLError):
+                value = yaml.safe_load(value)
+        if key:
+            layers.set(_section_name(section, _CLI, dotted), key, value, _CLI)
+        else:
+            layers.section(_section_name(section, _CLI, dotted), value, _CLI)
+    return Config(**{s: _build(s, layers.values[s], layers.sources[s]) for s in SECTIONS})
+
+
+def scanner_presets() -> list[str]:
+    """Names of the bundled scanner presets."""
+    return list(_read_yaml(config_path("scanners.yaml"))["presets"])
+
+
+def config_to_dict(config: Config) -> dict:
+    """Plain YAML-able sections (tuples become lists); load_config reads it back."""
+    return {s: {k: list(v) if isinstance(v, tuple) else v
+                for k, v in dataclasses.asdict(getattr(config, s)).items()} for s in SECTIONS}
+
+
+def save_config(config: Config, path: str | Path) -> Path:
+    """Write the config actually used (e.g. a mission folder's config.yaml) atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(yaml.safe_dump(config_to_dict(config), sort_keys=False), encoding="utf-8")
+    return Path(path)
