@@ -72,10 +72,30 @@ def _parser() -> argparse.ArgumentParser:
     imp.add_argument("--density", type=_positive, default=400.0)
     imp.add_argument("--no-build", action="store_true", help="write layout and templates only")
 
+    plan = sub.add_parser("plan", help="prior model -> scan plan (the PK phase, §3.3)")
+    plan.add_argument("prior", type=Path,
+                      help="world folder, .bt/.ot map, or map_server YAML of a 2D map")
+    plan.add_argument("-o", "--output", type=Path, required=True)
+    plan.add_argument("--start", type=float, nargs=2, metavar=("X", "Y"),
+                      help="robot start in the map frame (default: the world's start)")
+    plan.add_argument("--config", type=Path, help="YAML with planner/robot/tls/lidar sections")
+    plan.add_argument("--sps", type=int, help="scanning positions (per part)")
+    plan.add_argument("--first", choices=["start", "best"])
+    plan.add_argument("--dims", type=int, choices=[2, 3])
+    plan.add_argument("--parts", type=int, help="model division into K parts (§3.4.7)")
+    plan.add_argument("--seed", type=int)
+    plan.add_argument("--floor-z", type=float, help="floor height (default: detected)")
+    plan.add_argument("--traversal", choices=["dense", "castray"])
+    plan.add_argument("--visibility", choices=["auto", "2d", "tls", "forward"])
+
     info = sub.add_parser("map", help="OctoMap files").add_subparsers(dest="map_command",
                                                                       required=True)
     info_cmd = info.add_parser("info", help="resolution, size and voxel counts of a .bt/.ot map")
     info_cmd.add_argument("map", type=Path)
+    project = info.add_parser("project", help="2D projection of a 3D map as a map_server map")
+    project.add_argument("map", type=Path, help="world folder or .bt/.ot map")
+    project.add_argument("-o", "--output", type=Path, required=True, help="NAME.yaml")
+    project.add_argument("--floor-z", type=float, help="floor height (default: detected)")
 
     demo = sub.add_parser("demo", help="run the main job on the bundled sample hall")
     demo.add_argument("-o", "--output", type=Path, default=Path("demo"))
@@ -135,6 +155,50 @@ def _cmd_world_import_sdf(args) -> None:
         _print_report(world_dir, report)
 
 
+def _plan_overrides(args) -> dict:
+    names = {"sps": "sps", "first": "first", "dims": "dims", "parts": "parts", "seed": "seed",
+             "floor_z": "floor_z", "traversal": "traversal", "visibility": "visibility"}
+    return {f"planner.{key}": getattr(args, attr) for attr, key in names.items()
+            if getattr(args, attr) is not None}
+
+
+def run_plan(prior_path: Path, out: Path, config, start=None, progress: bool = True):
+    """Plans and writes plan.yaml, plan.csv, plan.png and config.yaml into `out`."""
+    from ess.config import save_config
+    from ess.fileio import output_folder
+    from ess.planning.pk import run_pk
+    from ess.planning.plot import plot_plan
+    from ess.planning.prior import load_prior
+    from ess.planning.report import write_plan
+
+    prior = load_prior(prior_path, floor_z=config.planner.floor_z,
+                       z_band=tuple(config.planner.z_band), start=start)
+    start_xy = tuple(start) if start is not None else prior.start_xy
+    if start_xy is None:
+        raise InputError("no start position: give --start X Y in the map frame",
+                         path=prior_path, field="--start")
+    result = run_pk(prior, config, start_xy, progress=progress)
+    with output_folder(out) as tmp:
+        write_plan(result.plan, tmp)
+        plot_plan(result.plan, result.grid, result.seen_cells, tmp / "plan.png",
+                  title=f"{prior_path.name}: {len(result.plan.scanning_positions)} SPs")
+        save_config(config, tmp / "config.yaml")
+    return result
+
+
+def _cmd_plan(args) -> None:
+    from ess.config import load_config
+    from ess.planning.report import summary_table
+
+    config = load_config(args.config, _plan_overrides(args))
+    result = run_plan(args.prior, args.output, config, start=args.start)
+    print(summary_table(result.plan))
+    for note in result.plan.notes:
+        print(f"note: {note}")
+    print(f"plan: {args.output}/plan.yaml, plan.csv, plan.png "
+          f"({result.timings_s['total']:.1f} s)")
+
+
 def _cmd_map_info(args) -> None:
     from ess.maps import FREE, OCCUPIED, DenseGrid, OccupancyMap
 
@@ -146,6 +210,18 @@ def _cmd_map_info(args) -> None:
     print("  bounds: [{:.2f}, {:.2f}, {:.2f}] .. [{:.2f}, {:.2f}, {:.2f}] m".format(*lo, *hi))
     print(f"  voxels: {grid.count(OCCUPIED):,} occupied, {grid.count(FREE):,} free, "
           f"grid {grid.dims}")
+
+
+def _cmd_map_project(args) -> None:
+    from ess.config import load_config
+    from ess.planning.map_export import save_map_server
+    from ess.planning.prior import load_prior
+
+    band = tuple(load_config().planner.z_band)
+    prior = load_prior(args.map, floor_z=args.floor_z, z_band=band)
+    path = save_map_server(prior.grid, args.output)
+    print(f"{path}: {prior.grid.width} x {prior.grid.height} cells at {prior.resolution:g} m, "
+          f"z {prior.floor_z + band[0]:.2f}..{prior.floor_z + band[1]:.2f} m")
 
 
 def _cmd_demo(args) -> None:
@@ -181,7 +257,9 @@ COMMANDS = {
     ("world", "build"): _cmd_world_build,
     ("world", "disturb"): _cmd_world_disturb,
     ("world", "import-sdf"): _cmd_world_import_sdf,
+    ("plan", None): _cmd_plan,
     ("map", "info"): _cmd_map_info,
+    ("map", "project"): _cmd_map_project,
     ("demo", None): _cmd_demo,
 }
 

@@ -37,6 +37,8 @@ class Prior:
     start_xy: tuple[float, float] | None  # from the world folder or the caller
     resolution: float
     source: Path
+    # A built world's hall box (from truth.npz): its floor, walls and roof lie outside.
+    hall_bounds: tuple[np.ndarray, np.ndarray] | None = None
 
 
 def _column_floor_tops(centres: np.ndarray, res: float) -> np.ndarray:
@@ -88,18 +90,20 @@ def _detect_floor(centres: np.ndarray, res: float) -> float:
     return float(floor_key * res)
 
 
-def _start_from_truth(folder: Path) -> tuple[float, float] | None:
-    """The layout's start from truth.npz's OctoMap key (the layout is not in the folder)."""
+def _from_truth(folder: Path):
+    """The layout's start (from truth.npz's OctoMap key; the layout is not in the folder)
+    and the hall's box, or None for what the folder does not have."""
     path = folder / "truth.npz"
     if not path.is_file():
-        return None
+        return None, None
     try:
-        with np.load(path) as z:  # only these two members are decompressed
+        with np.load(path) as z:  # only the members read here are decompressed
             key, res = np.asarray(z["start_key"], float), float(z["resolution"])
+            hall = (z["hall_min"], z["hall_max"]) if "hall_min" in z.files else None
     except (OSError, KeyError, ValueError) as e:
         raise InputError(f"cannot read the start from truth.npz: {e}", path=path) from None
     x, y = (key[:2] - KEY_OFFSET + 0.5) * res
-    return float(x), float(y)
+    return (float(x), float(y)), hall
 
 
 def _load_3d(path: Path, floor_z, z_band, start, folder: Path | None) -> Prior:
@@ -123,9 +127,11 @@ def _load_3d(path: Path, floor_z, z_band, start, folder: Path | None) -> Prior:
         # No free voxel in the band: a surface model of the twin, not a scan. As in §3.3.1,
         # a cell with no occupied voxel in the band is empty.
         grid = grid.with_unknown_as(FREE)
-    if start is None and folder is not None:
-        start = _start_from_truth(folder)
-    return Prior("3d", grid, occupancy, float(floor_z), start, res, folder or path)
+    hall = None
+    if folder is not None:
+        truth_start, hall = _from_truth(folder)
+        start = start if start is not None else truth_start
+    return Prior("3d", grid, occupancy, float(floor_z), start, res, folder or path, hall)
 
 
 def _classify(image: np.ndarray, meta: dict, path: Path) -> np.ndarray:

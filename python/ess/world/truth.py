@@ -38,6 +38,9 @@ class Truth:
     min_key: np.ndarray  # (3,) int32
     resolution: float
     start_key: np.ndarray  # (3,) int32
+    # The hall's box (world coordinates); the shell (floor, walls, roof) lies outside it.
+    hall_min: np.ndarray | None = None
+    hall_max: np.ndarray | None = None
 
     @property
     def origin(self) -> np.ndarray:
@@ -57,14 +60,18 @@ class Truth:
                     resolution=np.float64(self.resolution), origin=self.origin,
                     start_key=self.start_key.astype(np.int32),
                     n_occupied=np.int64(c["occupied"]), n_free=np.int64(c["free"]),
-                    n_interior=np.int64(c["interior"]))
+                    n_interior=np.int64(c["interior"]),
+                    **({} if self.hall_min is None else
+                       {"hall_min": np.asarray(self.hall_min, float),
+                        "hall_max": np.asarray(self.hall_max, float)}))
 
 
 def load_truth(path: str | os.PathLike) -> Truth:
     path = Path(path)
     try:
         with np.load(path) as z:
-            return Truth(z["labels"], z["min_key"], float(z["resolution"]), z["start_key"])
+            hall = (z["hall_min"], z["hall_max"]) if "hall_min" in z.files else (None, None)
+            return Truth(z["labels"], z["min_key"], float(z["resolution"]), z["start_key"], *hall)
     except (OSError, KeyError, ValueError) as e:
         raise InputError(f"not a ground-truth grid (truth.npz): {e}", path=path) from e
 
@@ -110,4 +117,5 @@ def build_truth(occupied_keys: np.ndarray, resolution: float, hall_min, hall_max
     labels = np.full(dims, INTERIOR, np.int8)
     labels[free] = FREE
     labels[occ] = OCCUPIED
-    return Truth(labels, lo.astype(np.int32), float(resolution), start_key.astype(np.int32))
+    return Truth(labels, lo.astype(np.int32), float(resolution), start_key.astype(np.int32),
+                 np.asarray(hall_min, float), np.asarray(hall_max, float))
