@@ -39,6 +39,7 @@ demo: install
 
 bench: install
 	$(PY) benchmarks/bench_raycast.py --json build/bench_raycast.json
+	$(PY) benchmarks/bench_pk.py --json build/bench_pk.json
 
 clean:
 	rm -rf build $(VENV) demo

@@ -192,6 +192,10 @@ def _cmd_plan(args) -> None:
 
     config = load_config(args.config, _plan_overrides(args))
     result = run_plan(args.prior, args.output, config, start=args.start)
+    params = result.plan.parameters
+    print(f"prior {params['prior']} ({params['prior_kind']}, floor at z = "
+          f"{params['floor_z']:.2f} m), {params['candidates']} candidates, "
+          f"visibility {params['visibility']}")
     print(summary_table(result.plan))
     for note in result.plan.notes:
         print(f"note: {note}")
@@ -225,19 +229,29 @@ def _cmd_map_project(args) -> None:
 
 
 def _cmd_demo(args) -> None:
+    """Builds the sample hall (cached) and plans its 15 PK scanning positions."""
+    import hashlib
+
+    from ess.config import load_config
+    from ess.planning.report import summary_table
     from ess.resources import config_path
     from ess.world.build import build_world
 
     sample_hall = config_path("worlds", "factory_hall.csv")
-    hall = args.output / "hall"
-    built = hall / "model.bt"
-    if built.is_file() and built.stat().st_mtime > sample_hall.stat().st_mtime:
+    hall, stamp = args.output / "hall", args.output / "hall.stamp"
+    # The cache is valid for this layout, density and package version.
+    digest = hashlib.sha256(sample_hall.read_bytes()).hexdigest()[:16]
+    key = f"{digest} {DEMO_DENSITY} {__version__}"
+    if (hall / "model.bt").is_file() and stamp.is_file() and stamp.read_text() == key:
         print(f"sample hall already built: {hall}")
     else:
         report = build_world(sample_hall, hall, density=DEMO_DENSITY, progress=True)
+        stamp.write_text(key)
         _print_report(hall, report)
-    print(f"look at: {hall / 'topview.png'} (top view), {hall / 'scene.obj'} (any mesh viewer), "
-          f"{hall / 'world.sdf'} (gz sim)")
+    result = run_plan(hall, args.output / "plan", load_config(overrides={"planner.sps": 15}))
+    print(summary_table(result.plan))
+    print(f"look at: {hall / 'topview.png'} (the hall), {args.output / 'plan' / 'plan.png'} "
+          f"(the plan), {args.output / 'plan' / 'plan.yaml'}")
 
 
 def _print_report(out: Path, report: dict) -> None:
@@ -267,7 +281,7 @@ COMMANDS = {
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     sub = getattr(args, "world_command", None) or getattr(args, "map_command", None)
     command = COMMANDS[(args.command, sub)]

@@ -19,7 +19,7 @@ from ess.maps import DenseGrid
 from ess.planning import candidates as cand
 from ess.planning import visibility as vis
 from ess.planning.division import divide, part_of
-from ess.planning.grid2d import FREE, OCCUPIED, UNKNOWN, Grid2D
+from ess.planning.grid2d import FREE, Grid2D
 from ess.planning.ordering import order_positions
 from ess.planning.plan import Plan, ScanningPosition
 from ess.planning.prior import Prior
@@ -94,13 +94,38 @@ def _positions(grid: Grid2D, cells: np.ndarray, z: float) -> np.ndarray:
     return np.column_stack([xy, np.full(len(xy), z)])
 
 
-def _order(inflated: Grid2D, nodes: np.ndarray, start: int, notes: list[str]):
-    """Dijkstra distances between the nodes (cells), in metres, then the path order."""
+def _order(inflated: Grid2D, nodes: np.ndarray):
+    """Dijkstra distances between the nodes (cells, node 0 the start) in metres, then the
+    visiting order from the start."""
     dist = inflated.pairwise_distances(nodes) * inflated.resolution
     try:
-        return order_positions(dist, start), dist
+        return order_positions(dist, 0)
     except ValueError as err:
         raise InputError(f"scanning positions not connected on the inflated grid: {err}") from None
+
+
+def _route(inflated: Grid2D, start_cell, sp_cells: np.ndarray, groups: list[np.ndarray],
+           start_is_sp: bool):
+    """Visiting order of the SPs, group after group (one group unless the parts are processed
+    sequentially, §3.4.7), each group ordered from where the previous one ended.
+    Returns (SP indices in order, length, greedy length, path points)."""
+    order = [0] if start_is_sp else []  # SP 0 is scanned where the robot stands
+    length, greedy, pieces = 0.0, 0.0, []
+    here = np.asarray(start_cell, np.int32)
+    for members in groups:
+        members = [int(m) for m in members if not (start_is_sp and m == 0)]
+        if not members:
+            continue
+        nodes = np.vstack([here[None], sp_cells[members]])
+        ordering = _order(inflated, nodes)
+        pieces.append(_path_xy(inflated, nodes, ordering.order))
+        order += [members[n - 1] for n in ordering.order[1:]]
+        length += ordering.length
+        greedy += ordering.greedy_length
+        here = sp_cells[order[-1]]
+    if not pieces:  # a single SP at the start
+        pieces.append(inflated.cell_to_world(here[None]))
+    return order, length, greedy, np.vstack(pieces)
 
 
 def _path_xy(inflated: Grid2D, nodes: np.ndarray, order: list[int]) -> np.ndarray:
@@ -179,19 +204,21 @@ def run_pk(prior: Prior, config: Config, start_xy: tuple[float, float],
         notes.append(f"only {len(cells)} candidates for {p.sps * p.parts} SPs")
     timings["selection"] = time.perf_counter() - t0 - sum(timings.values())
 
-    # Path: from the start through every SP; the start is node 0 (and SP 0 when first=start).
+    # Path: from the start through every SP (the start is SP 0 when first=start).
     sp_cells = cells[chosen]
-    with_start = start_index is None or chosen[:1] != [start_index]
-    nodes = np.vstack([np.asarray(start_cell, np.int32)[None], sp_cells]) if with_start else sp_cells
-    ordering, _ = _order(inflated, nodes, 0, notes)
-    path_xy = _path_xy(inflated, nodes, ordering.order)
-    sp_order = [n - 1 if with_start else n for n in ordering.order if not (with_start and n == 0)]
+    sp_parts = part_of(labels, sp_cells) if labels is not None else np.zeros(len(chosen), int)
+    start_is_sp = start_index is not None and chosen[:1] == [start_index]
+    if labels is not None and p.part_mode == "sequential":
+        groups = [np.flatnonzero(sp_parts == k) for k in range(p.parts)]
+    else:
+        groups = [np.arange(len(chosen))]
+    sp_order, length, greedy_length, path_xy = _route(inflated, start_cell, sp_cells, groups,
+                                                      start_is_sp)
     timings["ordering"] = time.perf_counter() - t0 - sum(timings.values())
 
     covered = np.zeros(universe, bool)
     sps = []
     z = prior.floor_z + tls.height_m
-    sp_parts = part_of(labels, sp_cells) if labels is not None else np.zeros(len(chosen), int)
     for j in sp_order:
         new = sets[chosen[j]]
         gain = int(np.count_nonzero(~covered[new]))
@@ -201,9 +228,9 @@ def run_pk(prior: Prior, config: Config, start_xy: tuple[float, float],
                                     coverage=float(covered.sum() / max(universe, 1)),
                                     part=int(sp_parts[j]),
                                     heading_deg=_heading(path_xy, np.array([x, y]))))
-    mission_s = len(sps) * tls.scan_duration_s + ordering.length / robot.speed_m_s
-    plan = Plan(scanning_positions=sps, path_length_m=float(ordering.length),
-                greedy_path_length_m=float(ordering.greedy_length), path_xy=path_xy,
+    mission_s = len(sps) * tls.scan_duration_s + length / robot.speed_m_s
+    plan = Plan(scanning_positions=sps, path_length_m=float(length),
+                greedy_path_length_m=float(greedy_length), path_xy=path_xy,
                 estimated_mission_time_s=float(mission_s),
                 coverage=float(covered.sum() / max(universe, 1)),
                 candidates_xy=grid.cell_to_world(cells),
@@ -235,5 +262,3 @@ def _seen_cells(grid: Grid2D, sps, sets, chosen, targets, config: Config,
         seen[c[ok, 1] * grid.width + c[ok, 0]] = True
     return seen.reshape(grid.height, grid.width)
 
-
-__all__ = ["PkResult", "run_pk", "OCCUPIED", "UNKNOWN"]
