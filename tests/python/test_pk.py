@@ -156,3 +156,15 @@ def test_real_corridor_map(real_map, tmp_path):
     xs = [sp["x"] for sp in doc["scanning_positions"]]
     assert max(xs) - min(xs) > 15  # the plan spreads along the 30 m corridor
     assert doc["coverage"] > 0.3
+
+
+def test_no_candidates_is_an_input_error(hall, monkeypatch):
+    from ess.errors import InputError
+    from ess.planning import candidates
+
+    monkeypatch.setattr(candidates, "sample_candidates",
+                        lambda *a, **k: np.zeros((0, 2), np.int32))
+    config = load_config(overrides=SMALL)
+    prior = load_prior(hall)
+    with pytest.raises(InputError, match="no scanning position candidates"):
+        run_pk(prior, config, prior.start_xy, progress=False)
