@@ -17,7 +17,8 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from common import DEFAULT_HALL, ensure_sample_hall, write_json
+
 VARIANTS = {"tls": {"planner.dims": 3, "planner.visibility": "tls"},
             "forward": {"planner.dims": 3, "planner.visibility": "forward"},
             "2d": {"planner.dims": 2, "planner.visibility": "2d"}}
@@ -49,18 +50,14 @@ def in_child(hall: Path, variant: str, traversal: str) -> dict:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path)
-    parser.add_argument("--hall", type=Path, default=ROOT / "build" / "bench" / "factory_hall")
+    parser.add_argument("--hall", type=Path, default=DEFAULT_HALL)
     parser.add_argument("--variants", default="tls,forward,2d")
     parser.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
         print(json.dumps(run_one(args.hall, *args.child)))
         return 0
-    if not (args.hall / "model.bt").is_file():
-        from ess.world.build import build_world
-
-        print(f"building the sample hall into {args.hall} ...", file=sys.stderr)
-        build_world(ROOT / "config" / "worlds" / "factory_hall.csv", args.hall, density=100.0)
+    ensure_sample_hall(args.hall)
     results = {}
     for variant in args.variants.split(","):
         dense = in_child(args.hall, variant, "dense")
@@ -77,9 +74,7 @@ def main() -> int:
                  if entry["castray_wall_s"] else "castRay n/a")
         print(f"{variant:8s} {entry['wall_s']:7.1f} s  {entry['candidates']} SPCs  coverage "
               f"{entry['coverage']:.3f}  peak {entry['peak_rss_mb']:.0f} MB  {ratio}")
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(results, indent=2) + "\n")
+    write_json(args.json, results)
     return 0
 
 

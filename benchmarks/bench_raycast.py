@@ -11,16 +11,15 @@ hits must be identical.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from common import DEFAULT_HALL, ROOT, ensure_sample_hall, write_json
 from ess.maps import DenseGrid, OccupancyMap
 
-ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data" / "real" / "octomap"
 MAX_RANGE = 30.0
 
@@ -79,11 +78,7 @@ def load_geb079():
 
 
 def load_hall(world_dir: Path):
-    if not (world_dir / "model.bt").is_file():
-        from ess.world.build import build_world
-
-        print(f"building the sample hall into {world_dir} ...", file=sys.stderr)
-        build_world(ROOT / "config" / "worlds" / "factory_hall.csv", world_dir, density=100.0)
+    ensure_sample_hall(world_dir)
     occupancy = OccupancyMap.read(world_dir / "model.bt")
     truth = np.load(world_dir / "truth.npz")
     labels, res = truth["labels"], float(truth["resolution"])
@@ -98,7 +93,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rays", type=int, default=200_000)
     parser.add_argument("--json", type=Path)
-    parser.add_argument("--hall", type=Path, default=ROOT / "build" / "bench" / "factory_hall")
+    parser.add_argument("--hall", type=Path, default=DEFAULT_HALL)
     args = parser.parse_args()
 
     results = {}
@@ -113,9 +108,7 @@ def main() -> int:
               f"ratio 1 thread {r['ratio_single_thread']:5.1f}x"
               f"  {r['threads']} threads {r['ratio_all_threads']:5.1f}x  "
               f"mismatch {r['hit_mismatch_fraction']:.2e}")
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(results, indent=2) + "\n")
+    write_json(args.json, results)
     return 0
 
 
