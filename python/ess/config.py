@@ -107,14 +107,41 @@ class PlannerConfig:
 
 
 @dataclass(frozen=True)
+class NbsConfig:
+    """The Next-Best-Scan phase (§3.4); see config/nbs.yaml for every value's reason."""
+
+    neighbourhood_m: float = _rule(gt=0)  # side of the square of candidates around the robot
+    candidates: int = _rule(ge=1)  # about this many SPCs: the lattice step follows the side
+    min_candidates: int = _rule(ge=1)  # fewer: grow the neighbourhood and sample again
+    growth: float = _rule(gt=1)
+    max_growths: int = _rule(ge=0)
+    noise_sigma_m: float = _rule(ge=0)  # the N(0, 1) disturbance of each sample
+    min_distance_m: float = _rule(ge=0)  # from the current position
+    max_redraws: int = _rule(ge=0)
+    gain_step_deg: float = _rule(gt=0, le=10)  # Eq. 3.6
+    gain_band: tuple[float, float]  # height above the floor where unknown voxels count
+    gain_threshold: int = _rule(ge=0)  # below: return to the start (§3.4.6)
+    after_return: Literal["stop", "continue"]
+    max_sps: int = _rule(ge=1)  # all SPs of the mission, PK ones included
+    time_budget_s: float = _rule(gt=0)
+    operator_filter: bool
+    operator_sector_deg: float = _rule(ge=0, le=360)
+    operator_distance_m: float = _rule(ge=0)
+    eraser_every: int = _rule(ge=0)  # every n-th cloud; 0 = never
+    lidar_spacing_m: float = _rule(gt=0)
+    goal_timeout_s: float = _rule(gt=0)
+
+
+@dataclass(frozen=True)
 class Config:
     planner: PlannerConfig
     robot: RobotConfig
     tls: ScannerConfig
     lidar: ScannerConfig
+    nbs: NbsConfig
 
 
-SECTIONS = {"planner": PlannerConfig, "robot": RobotConfig, "tls": ScannerConfig,
+SECTIONS = {"planner": PlannerConfig, "robot": RobotConfig, "nbs": NbsConfig, "tls": ScannerConfig,
             "lidar": ScannerConfig}
 _ORDERED = {ScannerConfig: [("min_range_m", "max_range_m"), ("v_min_deg", "v_max_deg")]}
 _LIMITS = {"gt": (operator.gt, ">"), "ge": (operator.ge, ">="), "le": (operator.le, "<=")}
@@ -155,6 +182,10 @@ def _convert(v: Any, tp: Any, meta: Mapping) -> Any:
         if isinstance(v, str) and v:
             return v
         raise _Bad("a non-empty string")
+    if tp is bool:
+        if isinstance(v, bool):
+            return v
+        raise _Bad("true or false")
     if (_number(v) and (tp is float or isinstance(v, int))
             and all(test(v, meta[k]) for k, (test, _) in _LIMITS.items() if k in meta)):
         return float(v) if tp is float else v
@@ -258,7 +289,7 @@ def load_config(path: str | Path | None = None, overrides: Mapping | None = None
     if not isinstance(scanners, dict) or not isinstance(scanners.get("presets"), dict):
         raise InputError("expected a mapping with 'presets', 'tls', 'lidar'", path=scanners_path)
     layers = _Layers(scanners["presets"], scanners_path)
-    for section in ("planner", "robot"):
+    for section in ("planner", "robot", "nbs"):
         layers.section(section, _read_yaml(config_path(f"{section}.yaml")),
                        config_path(f"{section}.yaml"))
     for section in ("tls", "lidar"):
