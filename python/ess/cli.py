@@ -88,6 +88,15 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--traversal", choices=["dense", "castray"])
     plan.add_argument("--visibility", choices=["auto", "2d", "tls", "forward"])
 
+    sim = sub.add_parser("simulate", help="a whole mission (PK then NBS) in the simulator")
+    sim.add_argument("truth", type=Path, help="built world folder: the hall as it really is")
+    sim.add_argument("-o", "--output", type=Path, required=True, help="mission folder (new)")
+    sim.add_argument("--prior", type=Path, help="prior for the PK phase (default: the truth)")
+    sim.add_argument("--pk-sps", type=int, help="PK scanning positions (0: no prior)")
+    sim.add_argument("--sps", type=int, help="all scanning positions of the mission")
+    sim.add_argument("--config", type=Path)
+    sim.add_argument("--seed", type=int, default=0)
+
     info = sub.add_parser("map", help="OctoMap files").add_subparsers(dest="map_command",
                                                                       required=True)
     info_cmd = info.add_parser("info", help="resolution, size and voxel counts of a .bt/.ot map")
@@ -203,6 +212,40 @@ def _cmd_plan(args) -> None:
           f"({result.timings_s['total']:.1f} s)")
 
 
+def simulate(truth: Path, out: Path, config, prior: Path | None, seed: int, use_pk: bool = True,
+             progress: bool = True) -> str:
+    """PK plan (config.planner.sps SPs) on the prior into out/plan unless not use_pk, then
+    the mission in the truth."""
+    from ess.sim import World
+    from ess.sim.mission import run_mission
+
+    if out.exists() and any(out.iterdir()):
+        raise InputError("mission folder exists and is not empty (choose a new one)", path=out)
+    world = World.load(truth)
+    pk = []
+    if use_pk:
+        result = run_plan(prior or truth, out / "plan", config, start=world.start_xy,
+                          progress=progress)
+        pk = [(sp.x, sp.y) for sp in result.plan.scanning_positions]
+    return run_mission(world, out, config, pk, config.nbs.max_sps, seed, progress)
+
+
+def _cmd_simulate(args) -> None:
+    from ess.config import load_config
+
+    overrides = {"nbs.max_sps": args.sps, "planner.seed": args.seed}
+    pk_sps = args.pk_sps
+    if pk_sps is not None and pk_sps < 0:
+        raise InputError(f"expected 0 or more, got {pk_sps}", field="--pk-sps")
+    if pk_sps:
+        overrides["planner.sps"] = pk_sps
+    config = load_config(args.config, overrides)
+    reason = simulate(args.truth, args.output, config, args.prior, args.seed,
+                      use_pk=pk_sps != 0)
+    print(f"mission stopped: {reason}")
+    print(f"mission folder: {args.output} (journal.jsonl, coverage.png, static.bt, tls.ply, ...)")
+
+
 def _cmd_map_info(args) -> None:
     from ess.maps import FREE, OCCUPIED, DenseGrid, OccupancyMap
 
@@ -272,6 +315,7 @@ COMMANDS = {
     ("world", "disturb"): _cmd_world_disturb,
     ("world", "import-sdf"): _cmd_world_import_sdf,
     ("plan", None): _cmd_plan,
+    ("simulate", None): _cmd_simulate,
     ("map", "info"): _cmd_map_info,
     ("map", "project"): _cmd_map_project,
     ("demo", None): _cmd_demo,

@@ -1,0 +1,118 @@
+"""The Next-Best-Scan decision (thesis §3.4.4–§3.4.6) as a plain object: the mission runner
+(simulator or robot) feeds it the models and asks where to scan next; it never drives.
+
+Candidates are sampled in a square neighbourhood of the robot (lattice step chosen so their
+number stays near `nbs.candidates`, each disturbed by N(0, σ)), kept when the robot's
+footprint there is known free in the world model and reachable, at least `min_distance_m`
+away; too few and the neighbourhood grows. The gain of each is the number of distinct
+unknown voxels its rays meet first in the static model (inside the height band, beyond the
+scanner's minimum range). The best candidate is the next SP unless its gain is below the
+threshold: then the robot goes back to the start (§3.4.6).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ess.config import Config
+from ess.maps import DenseGrid, OccupancyMap
+from ess.planning.grid2d import FREE, Grid2D
+from ess.planning.nbs_core import gains
+from ess.planning.visibility import sphere_directions
+
+
+@dataclass
+class Decision:
+    """What to do next, and why."""
+
+    action: str  # 'scan' (go to target and scan), 'return' (to the start), 'stop'
+    reason: str
+    target: tuple[float, float] | None = None
+    gain: int = 0
+    candidates: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (N, 2) world
+    gains: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+
+
+class NbsPlanner:
+    def __init__(self, config: Config, floor_z: float, start_xy, rng: np.random.Generator):
+        self.config, self.floor_z, self.rng = config, float(floor_z), rng
+        self.start_xy = (float(start_xy[0]), float(start_xy[1]))
+        tls = config.tls
+        phi_min, phi_max = tls.polar_range_deg
+        dirs = sphere_directions(config.nbs.gain_step_deg, config.nbs.gain_step_deg, phi_max)
+        polar = np.degrees(np.arccos(np.clip(dirs[:, 2], -1, 1)))
+        self.directions = np.ascontiguousarray(dirs[polar >= phi_min - 1e-9])
+        self.rejected: list[tuple[float, float]] = []  # targets the robot could not reach
+
+    def footprint_grid(self, world_model: OccupancyMap) -> Grid2D:
+        """Cells where the robot's footprint is known free in the world model (§3.4.4)."""
+        lo, hi = self.config.planner.z_band
+        grid = Grid2D.from_octree(world_model, self.floor_z + lo, self.floor_z + hi)
+        return grid.inflate(self.config.robot.inflation_m, unknown_as_occupied=True)
+
+    def sample(self, footprint: Grid2D, position) -> np.ndarray:
+        """(N, 2) world positions of candidates around `position` (§3.4.4)."""
+        nbs = self.config.nbs
+        here = footprint.world_to_cell(np.asarray(position, float)[None, :2])[0]
+        if not footprint.contains(here[None])[0]:
+            return np.zeros((0, 2))
+        # Where the robot stands is free, whatever its LiDAR could not see below itself.
+        data = footprint.data.copy()
+        r = int(np.ceil(self.config.robot.inflation_m / footprint.resolution)) + 1
+        yy, xx = np.ogrid[:data.shape[0], :data.shape[1]]
+        data[(xx - here[0]) ** 2 + (yy - here[1]) ** 2 <= r * r] = FREE
+        around = Grid2D(data, footprint.resolution, footprint.origin)
+        reachable = around.reachable(tuple(int(v) for v in here))
+        side = nbs.neighbourhood_m
+        found = np.zeros((0, 2))
+        for _ in range(nbs.max_growths + 1):
+            found = self._sample_square(footprint, reachable, position, side)
+            if len(found) >= nbs.min_candidates:
+                break
+            side *= nbs.growth
+        return found
+
+    def _sample_square(self, footprint: Grid2D, reachable: np.ndarray, position, side: float):
+        nbs = self.config.nbs
+        step = side / np.sqrt(nbs.candidates)
+        phase = self.rng.uniform(0, step, 2)
+        axis = np.arange(-side / 2, side / 2, step)
+        xs, ys = np.meshgrid(axis + phase[0], axis + phase[1])
+        lattice = np.column_stack([xs.ravel(), ys.ravel()]) + np.asarray(position[:2], float)
+        kept = []
+        for point in lattice:
+            for _ in range(nbs.max_redraws + 1):
+                p = point + self.rng.normal(0.0, nbs.noise_sigma_m, 2)
+                if self._valid(footprint, reachable, position, p):
+                    kept.append(p)
+                    break
+        return np.array(kept).reshape(-1, 2)
+
+    def _valid(self, footprint: Grid2D, reachable, position, p) -> bool:
+        if np.hypot(*(p - np.asarray(position[:2]))) < self.config.nbs.min_distance_m:
+            return False
+        if any(np.hypot(p[0] - x, p[1] - y) < 0.5 for x, y in self.rejected):
+            return False
+        c = footprint.world_to_cell(p[None])[0]
+        return bool(footprint.contains(c[None])[0] and reachable[c[1], c[0]])
+
+    def decide(self, world_model: OccupancyMap, static_model: OccupancyMap,
+               position) -> Decision:
+        """The next SP from the current models (§3.4.6)."""
+        nbs, tls = self.config.nbs, self.config.tls
+        cands = self.sample(self.footprint_grid(world_model), position)
+        if len(cands) == 0:
+            return Decision("return", "no reachable candidate")
+        z = self.floor_z + tls.height_m
+        xyz = np.column_stack([cands, np.full(len(cands), z)])
+        band = (self.floor_z + nbs.gain_band[0], self.floor_z + nbs.gain_band[1])
+        g = gains(DenseGrid.from_map(static_model), xyz, self.directions, tls.min_range_m,
+                  tls.max_range_m, band)
+        best = int(np.argmax(g))
+        if g[best] < nbs.gain_threshold:
+            return Decision("return", f"best gain {int(g[best])} below threshold "
+                            f"{nbs.gain_threshold}", candidates=cands, gains=g)
+        return Decision("scan", "highest gain", (float(cands[best, 0]), float(cands[best, 1])),
+                        int(g[best]), cands, g)

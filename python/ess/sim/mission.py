@@ -1,0 +1,215 @@
+"""A whole ESS mission in the ray-cast simulator (thesis §3.4, §4.2): PK SPs in order (or a
+first scan at the start), then NBS decisions until the SP count, the time budget or the gain
+says stop. Writes the mission folder of DESIGN.md as it goes."""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from ess.config import Config, save_config
+from ess.evaluation.coverage import CoverageRow, append_row, plot_coverage, read_rows
+from ess.evaluation.similarity import compare
+from ess.fileio import atomic_path
+from ess.maps import OccupancyMap
+from ess.planning.nbs import NbsPlanner
+from ess.planning.nbs_core import approximate_static, erase_along_rays
+from ess.sim import World
+from ess.sim.clouds import PlyAppender, downsample
+from ess.sim.journal import Journal
+from ess.sim.lidar import LidarModel
+from ess.sim.robot import Robot
+from ess.sim.tls import TlsModel
+from tqdm import tqdm
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class MissionState:
+    """The models and counters a mission carries from one step to the next."""
+
+    dynamic: OccupancyMap
+    static: OccupancyMap
+    tls_model: OccupancyMap  # the gathered TLS data as a map (for its similarity score)
+    scans: int = 0
+    clouds: int = 0
+    dropped_points: int = 0
+    sps: list = field(default_factory=list)  # (x, y, z) of every scan so far
+
+
+def operator_mask(points: np.ndarray, origin, yaw: float, sector_deg: float,
+                  distance_m: float) -> np.ndarray:
+    """True for points to keep: not in the sector behind the robot closer than distance_m,
+    where the operator walks (§3.4.3)."""
+    d = points[:, :2] - np.asarray(origin[:2])
+    # Bearing of each point relative to straight behind the robot, wrapped to [-180, 180).
+    rel = np.degrees(np.arctan2(d[:, 1], d[:, 0])) - math.degrees(yaw) - 180.0
+    rel = (rel + 180.0) % 360.0 - 180.0
+    near = np.hypot(d[:, 0], d[:, 1]) < distance_m
+    return ~(near & (np.abs(rel) <= sector_deg / 2))
+
+
+class Mission:
+    def __init__(self, world: World, config: Config, out_dir: Path, seed: int,
+                 progress: bool = True):
+        self.world, self.config, self.out = world, config, Path(out_dir)
+        self.rng = np.random.default_rng(seed)
+        self.progress = progress
+        res = world.resolution
+        self.state = MissionState(OccupancyMap(res), OccupancyMap(res), OccupancyMap(res))
+        self.lidar = LidarModel(config.lidar)
+        self.tls = TlsModel(config.tls)
+        self.robot = Robot(world, config.robot, world.start_xy, rng=self.rng)
+        self.journal = Journal(self.out / "journal.jsonl")
+        self.tls_ply = PlyAppender(self.out / "tls.ply")
+        self.lidar_ply = PlyAppender(self.out / "lidar.ply")
+        self.trajectory = [(0.0, *world.start_xy, 0.0)]
+
+    # --- sensing -------------------------------------------------------------------------
+    def lidar_cloud(self, pose) -> None:
+        nbs = self.config.nbs
+        x, y, yaw = pose[:3]
+        points, origin = self.lidar.scan(self.world, (x, y, yaw), self.rng)
+        finite = np.isfinite(points).all(axis=1)
+        self.state.dropped_points += int((~finite).sum())
+        points = points[finite]
+        if nbs.operator_filter:
+            points = points[operator_mask(points, origin, yaw, nbs.operator_sector_deg,
+                                          nbs.operator_distance_m)]
+        points = downsample(points, self.world.resolution)
+        if len(points) == 0:
+            return  # an empty cloud changes nothing
+        self.state.clouds += 1
+        if nbs.eraser_every and self.state.clouds % nbs.eraser_every == 0:
+            erase_along_rays(self.state.dynamic, origin, points, self.config.lidar.max_range_m)
+        self.state.dynamic.insert_point_cloud(points, origin, self.config.lidar.max_range_m)
+        self.lidar_ply.append(points)
+
+    def drive(self, goal) -> bool:
+        drive = self.robot.drive_to(goal, self.config.nbs.lidar_spacing_m,
+                                    self.config.nbs.goal_timeout_s)
+        for pose in drive.lidar_poses:
+            self.lidar_cloud(pose)
+        self.trajectory += [(p[3], p[0], p[1], p[2]) for p in drive.poses]
+        if not drive.reached:
+            self.journal.write("unreachable", x=goal[0], y=goal[1], reason=drive.reason,
+                               t=self.robot.t)
+        return drive.reached
+
+    def scan(self, phase: str, gain: int) -> None:
+        x, y = self.robot.xy
+        z = self.world.floor_z + self.config.tls.height_m
+        points, _ = self.tls.scan(self.world, (x, y, z), self.rng)
+        self.robot.wait(self.config.tls.scan_duration_s)
+        self.lidar_cloud(self.robot.pose)  # and a LiDAR cloud at every stop
+        self.tls_ply.append(points)
+        if len(points):
+            self.state.tls_model.insert_point_cloud(points, (x, y, z), self.config.tls.max_range_m)
+        self.state.scans += 1
+        self.state.sps.append((x, y, z))
+        self.journal.write("scan", index=self.state.scans, phase=phase, x=x, y=y, z=z,
+                           gain=gain, points=len(points), t=self.robot.t)
+
+    def update_static(self, positions) -> None:
+        for pos in positions:
+            stats = approximate_static(self.state.static, self.state.dynamic, pos,
+                                       self.config.tls)
+            self.journal.write("static_update", x=pos[0], y=pos[1], **stats)
+
+    def record_coverage(self, phase: str) -> None:
+        truth = self.world.truth
+        tls, static = compare(self.state.tls_model, truth), compare(self.state.static, truth)
+        x, y = self.robot.xy
+        append_row(self.out / "coverage.csv",
+                   CoverageRow(self.state.scans, phase, x, y, self.robot.t, tls.S, tls.S_M,
+                               static.S, static.S_M))
+
+    # --- phases --------------------------------------------------------------------------
+    def run(self, pk_sps: list[tuple[float, float]], total_sps: int) -> str:
+        bar = tqdm(total=total_sps, desc="mission", unit="scan", disable=not self.progress)
+        self.journal.write("start", x=self.world.start_xy[0], y=self.world.start_xy[1],
+                           pk_sps=len(pk_sps), total_sps=total_sps, t=0.0)
+        self.lidar_cloud(self.robot.pose)
+        reason = self._pk(pk_sps, total_sps, bar) or self._nbs(total_sps, bar)
+        self.journal.write("stop", reason=reason, scans=self.state.scans, t=self.robot.t,
+                           dropped_points=self.state.dropped_points)
+        bar.close()
+        return reason
+
+    def _pk(self, pk_sps, total_sps, bar) -> str | None:
+        if not pk_sps:  # without prior knowledge: a first scan at the start (§3.4.1)
+            self.scan("NBS", 0)
+            self.update_static([self.state.sps[-1]])
+            self.record_coverage("NBS")
+            bar.update(1)
+            return None
+        for x, y in pk_sps[:total_sps]:
+            if self.state.scans and not self.drive((x, y)):
+                continue  # skipped and recorded; the mission goes on
+            self.scan("PK", 0)
+            self.record_coverage("PK")
+            bar.update(1)
+        # The dynamic model is richest now: approximate all PK scans at once (§3.4.3).
+        self.update_static(self.state.sps)
+        self.record_coverage("PK")
+        return None
+
+    def _nbs(self, total_sps, bar) -> str:
+        nbs = self.config.nbs
+        planner = NbsPlanner(self.config, self.world.floor_z, self.world.start_xy, self.rng)
+        returned = False
+        while True:
+            if self.state.scans >= total_sps:
+                return f"reached {total_sps} scanning positions"
+            if self.robot.t >= nbs.time_budget_s:
+                return f"time budget of {nbs.time_budget_s:.0f} s spent"
+            decision = planner.decide(self.state.dynamic, self.state.static, self.robot.xy)
+            self.journal.write("decision", action=decision.action, reason=decision.reason,
+                               gain=decision.gain, candidates=len(decision.candidates),
+                               t=self.robot.t)
+            if decision.action == "return":
+                self.drive(self.world.start_xy)
+                if returned or nbs.after_return == "stop":
+                    return f"{decision.reason}; back at the start"
+                returned = True  # continue once from the start (§3.4.6)
+                continue
+            if not self.drive(decision.target):
+                planner.rejected.append(decision.target)
+                continue
+            returned = False
+            self.scan("NBS", decision.gain)
+            self.update_static([self.state.sps[-1]])
+            self.record_coverage("NBS")
+            bar.update(1)
+
+    # --- output --------------------------------------------------------------------------
+    def finish(self) -> None:
+        self.state.static.write(self.out / "static.bt")
+        self.state.dynamic.write(self.out / "dynamic.bt")
+        self.tls_ply.close()
+        self.lidar_ply.close()
+        with atomic_path(self.out / "trajectory.csv") as tmp:
+            rows = ["t,x,y,yaw"] + [f"{t:.2f},{x:.3f},{y:.3f},{yaw:.4f}"
+                                    for t, x, y, yaw in self.trajectory]
+            tmp.write_text("\n".join(rows) + "\n")
+        rows = read_rows(self.out / "coverage.csv")
+        plot_coverage(rows, self.out / "coverage.png", title=f"{self.world.name}: similarity")
+        self.journal.close()
+
+
+def run_mission(world: World, out_dir: Path, config: Config, pk_sps: list, total_sps: int,
+                seed: int, progress: bool = True) -> str:
+    """Runs a mission into out_dir; returns why it stopped."""
+    out_dir = Path(out_dir)
+    os.makedirs(out_dir, exist_ok=True)
+    save_config(config, out_dir / "config.yaml")
+    mission = Mission(world, config, out_dir, seed, progress)
+    try:
+        return mission.run(pk_sps, total_sps)
+    finally:
+        mission.finish()
