@@ -7,6 +7,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -117,9 +118,11 @@ class Mission:
 
     def update_static(self, positions) -> None:
         for pos in positions:
+            t0 = time.perf_counter()
             stats = approximate_static(self.state.static, self.state.dynamic, pos,
                                        self.config.tls)
-            self.journal.write("static_update", x=pos[0], y=pos[1], **stats)
+            self.journal.write("static_update", x=pos[0], y=pos[1],
+                               compute_s=time.perf_counter() - t0, **stats)
 
     def record_coverage(self, phase: str) -> None:
         truth = self.world.truth
@@ -168,10 +171,11 @@ class Mission:
                 return f"reached {total_sps} scanning positions"
             if self.robot.t >= nbs.time_budget_s:
                 return f"time budget of {nbs.time_budget_s:.0f} s spent"
+            t0 = time.perf_counter()
             decision = planner.decide(self.state.dynamic, self.state.static, self.robot.xy)
             self.journal.write("decision", action=decision.action, reason=decision.reason,
                                gain=decision.gain, candidates=len(decision.candidates),
-                               t=self.robot.t)
+                               compute_s=time.perf_counter() - t0, t=self.robot.t)
             if decision.action == "return":
                 self.drive(self.world.start_xy)
                 if returned or nbs.after_return == "stop":

@@ -1,0 +1,7 @@
+"""Evaluation of missions against the ground truth (§3.6): similarity, coverage reports."""
+
+from ess.evaluation.coverage import CoverageRow, append_row, plot_coverage, read_rows
+from ess.evaluation.similarity import Comparison, compare, compare_points
+
+__all__ = ["Comparison", "CoverageRow", "append_row", "compare", "compare_points",
+           "plot_coverage", "read_rows"]
