@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
+
 from ess.config import Config, save_config
 from ess.evaluation.coverage import CoverageRow, append_row, plot_coverage, read_rows
 from ess.evaluation.similarity import compare
@@ -25,7 +27,6 @@ from ess.sim.journal import Journal
 from ess.sim.lidar import LidarModel
 from ess.sim.robot import Robot
 from ess.sim.tls import TlsModel
-from tqdm import tqdm
 
 log = logging.getLogger(__name__)
 

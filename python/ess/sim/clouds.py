@@ -1,0 +1,145 @@
+"""Point-cloud helpers of the simulator: voxel downsampling and an incremental PLY writer.
+
+Downsampling (§2.4.2: "each new scan is uniformly downsampled") keeps one point per voxel,
+the centroid of the voxel's points or the first of them (which keeps a real measurement and
+lets attributes such as object ids follow by index).
+
+`PlyWriter` appends clouds scan after scan to a hidden file beside the target (lidar.ply,
+tls.ply of a mission) in the reference cloud's format (float x, y, z, int object_id, so
+`ess.world.reference.read_ply` reads it) and renames it into place on `close()`: the target
+never exists half-written. The header has a fixed length (a padding comment absorbs the digits
+of the count), so `flush()` patches the count in place and the hidden file is a valid PLY
+after every flush.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ess.world.reference import PLY_DTYPE
+
+NO_OBJECT = np.iinfo(np.int32).min  # object id of a point that belongs to no known object
+_COUNT_DIGITS = 20  # room in the header for any int64 count
+
+
+def voxel_groups(points: np.ndarray, voxel: float) -> tuple[np.ndarray, np.ndarray]:
+    """(inverse (N,) voxel label of each point, first (V,) index of each voxel's first point)."""
+    if not voxel > 0:
+        raise ValueError(f"voxel must be > 0 m, got {voxel}")
+    keys = np.floor(np.asarray(points, np.float64) / voxel).astype(np.int64)
+    if len(keys) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    keys -= keys.min(axis=0)
+    span = keys.max(axis=0) + 1
+    if float(span[0]) * float(span[1]) * float(span[2]) < 2.0**62:  # one int64 per voxel
+        flat = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
+        _, first, inverse = np.unique(flat, return_index=True, return_inverse=True)
+    else:  # a huge extent at a tiny voxel: slower row-wise unique
+        _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    return inverse.ravel(), first
+
+
+def downsample(points: np.ndarray, voxel: float, method: str = "centroid",
+               return_index: bool = False):
+    """One point per voxel of edge `voxel`: the centroid of its points, or the first one.
+
+    Non-finite points are dropped first. return_index (method 'first' only): also the indices
+    of the kept points, to carry attributes along.
+    """
+    pts = np.asarray(points, np.float64).reshape(-1, 3)
+    finite = np.flatnonzero(np.isfinite(pts).all(axis=1))
+    pts = pts[finite]
+    inverse, first = voxel_groups(pts, voxel)
+    if method == "first":
+        out = pts[first]
+        return (out, finite[first]) if return_index else out
+    if method != "centroid":
+        raise ValueError(f"method must be 'centroid' or 'first', got {method!r}")
+    if return_index:
+        raise ValueError("return_index needs method='first' (a centroid is no input point)")
+    counts = np.bincount(inverse, minlength=len(first)).astype(np.float64)
+    sums = np.stack([np.bincount(inverse, weights=pts[:, i], minlength=len(first))
+                     for i in range(3)], axis=1)
+    return sums / counts[:, None]
+
+
+class PlyWriter:
+    """Appends clouds to `path` (written under a hidden name, renamed into place by close())."""
+
+    def __init__(self, path: str | os.PathLike, comment: str = "ESS simulated cloud"):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".partial",
+                                   dir=self.path.parent)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # an ordinary file once renamed, not mkstemp's 0600
+        self.partial_path = Path(tmp)
+        self._file = os.fdopen(fd, "w+b")
+        self._comment = " ".join(comment.split())  # one header line
+        self.count = 0
+        self._file.write(self._header())
+
+    def _header(self) -> bytes:
+        n = str(self.count)
+        return ("ply\nformat binary_little_endian 1.0\n"
+                f"comment {self._comment}\n"
+                f"comment object_id >= 0: row of objects.csv, < 0: shell, {NO_OBJECT}: none\n"
+                f"comment {' ' * (_COUNT_DIGITS - len(n))}\n"  # keeps the header's length
+                f"element vertex {n}\n"
+                "property float x\nproperty float y\nproperty float z\nproperty int object_id\n"
+                "end_header\n").encode("ascii")
+
+    def append(self, points: np.ndarray, object_ids: np.ndarray | None = None) -> int:
+        """Writes the finite points (ids default to NO_OBJECT); returns how many were written."""
+        if self._file.closed:
+            raise ValueError(f"{self.path}: the writer is closed")
+        pts = np.asarray(points, np.float64).reshape(-1, 3)
+        ids = (np.full(len(pts), NO_OBJECT, np.int32) if object_ids is None
+               else np.asarray(object_ids).reshape(-1))
+        if len(ids) != len(pts):
+            raise ValueError(f"{len(pts)} points but {len(ids)} object ids")
+        ok = np.isfinite(pts).all(axis=1)
+        body = np.empty(int(ok.sum()), PLY_DTYPE)
+        body["x"], body["y"], body["z"] = pts[ok, 0], pts[ok, 1], pts[ok, 2]
+        body["object_id"] = ids[ok]
+        self._file.seek(0, os.SEEK_END)
+        body.tofile(self._file)
+        self.count += len(body)
+        return len(body)
+
+    def flush(self) -> None:
+        """Patches the count into the header: partial_path is now a complete, valid PLY."""
+        self._file.seek(0)
+        self._file.write(self._header())
+        self._file.flush()
+
+    def close(self) -> Path:
+        """Finalises: the cloud appears at `path` whole, in one rename."""
+        if not self._file.closed:
+            self.flush()
+            self._file.close()
+            os.replace(self.partial_path, self.path)
+        return self.path
+
+    def abort(self) -> None:
+        """Drops what was written; an existing file at `path` stays as it was."""
+        if not self._file.closed:
+            self._file.close()
+        self.partial_path.unlink(missing_ok=True)
+
+    def __enter__(self) -> PlyWriter:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+PlyAppender = PlyWriter  # the name the mission runner uses

@@ -1,0 +1,132 @@
+"""The robot's navigation LiDAR (Ouster OS0, §2.2.3) by ray casting in the ground truth.
+
+One scan = every ray of the angular grid (0.2° × 0.7°, elevations −45…+45°: 1800 × 129 rays),
+cast from the sensor in the truth's dense grid with the core's fast traversal. Unknown space
+is passed through (a built world's model.bt holds only its surfaces). A ray ends where it
+enters its first occupied voxel (the model's surface at its resolution, not the voxel centre,
+so ranges are unbiased on voxel-aligned surfaces), the measured range gets Gaussian noise of
+the scanner's σ at that range (1.5 cm near … 5 cm at 50 m), and only measured ranges within
+[min_range, max_range] are returned, as the sensor reports nothing outside them.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from ess.config import ScannerConfig
+from ess.sim.clouds import downsample  # noqa: F401  (re-exported: LiDAR clouds are thinned)
+
+if TYPE_CHECKING:
+    from ess.sim import World
+
+
+def azimuths(h_fov_deg: float, h_step_deg: float) -> np.ndarray:
+    """Degrees: 0…360° (exclusive) for a full turn, else h_fov centred on the x axis."""
+    if h_fov_deg >= 360.0:
+        return np.arange(int(round(360.0 / h_step_deg))) * h_step_deg
+    return np.arange(-h_fov_deg / 2, h_fov_deg / 2 + 1e-9 * h_step_deg, h_step_deg)
+
+
+def elevations(v_min_deg: float, v_max_deg: float, v_step_deg: float) -> np.ndarray:
+    """Degrees from v_min up in v_step (v_max itself when it falls on the grid)."""
+    return np.arange(v_min_deg, v_max_deg + 1e-9 * v_step_deg, v_step_deg)
+
+
+def directions(az_deg: np.ndarray, el_deg: np.ndarray) -> np.ndarray:
+    """(N,3) unit rays (x forward, z up), row by row of elevation; a ray at ±90° is cast once,
+    not once per azimuth."""
+    pole = np.abs(np.abs(el_deg) - 90.0) < 1e-9
+    a, e = np.meshgrid(np.radians(az_deg), np.radians(el_deg[~pole]))
+    rows = [np.stack([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)], -1).reshape(-1, 3)]
+    rows += [np.array([[0.0, 0.0, np.sign(v)]]) for v in el_deg[pole]]
+    return np.ascontiguousarray(np.concatenate(rows))
+
+
+def scan_directions(config: ScannerConfig) -> np.ndarray:
+    """All rays of one scan of `config` in the sensor frame."""
+    return directions(azimuths(config.h_fov_deg, config.h_step_deg),
+                      elevations(config.v_min_deg, config.v_max_deg, config.v_step_deg))
+
+
+def range_sigma(config: ScannerConfig, r: np.ndarray) -> np.ndarray:
+    """σ of the range noise at each range: linear from min to max range, constant outside
+    (vectorised ScannerConfig.range_noise_at)."""
+    return np.interp(r, [config.min_range_m, config.max_range_m],
+                     [config.range_noise_m, config.range_noise_far_m])
+
+
+def entry_ranges(origin: np.ndarray, directions: np.ndarray, centres: np.ndarray,
+                 resolution: float) -> np.ndarray:
+    """Distance along each unit ray to where it enters the voxel centred at centres[i]
+    (slab method; 0 when the origin is inside that voxel)."""
+    o = np.asarray(origin, np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1 = (centres - 0.5 * resolution - o) / directions
+        t2 = (centres + 0.5 * resolution - o) / directions
+        near = np.fmin(t1, t2)  # fmin: an axis the ray runs parallel to (nan) does not count
+    near[directions == 0] = -np.inf
+    return np.maximum(near.max(axis=1), 0.0)
+
+
+def measure(origin: np.ndarray, directions: np.ndarray, ranges: np.ndarray,
+            config: ScannerConfig,
+            rng: np.random.Generator | None) -> tuple[np.ndarray, np.ndarray]:
+    """Noisy points along the rays and the mask of rays whose measured range is in the window."""
+    if rng is not None:
+        ranges = ranges + rng.standard_normal(len(ranges)) * range_sigma(config, ranges)
+    keep = (ranges >= config.min_range_m) & (ranges <= config.max_range_m)
+    return origin + directions[keep] * ranges[keep, None], keep
+
+
+def _rotate(v: np.ndarray, yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1], v[:, 2]], axis=1)
+
+
+def reframe(points: np.ndarray, origin: np.ndarray, yaw: float, new_origin: np.ndarray,
+            new_yaw: float) -> np.ndarray:
+    """Points seen from (origin, yaw) placed as if seen from (new_origin, new_yaw)."""
+    return _rotate(_rotate(points - origin, -yaw), new_yaw) + new_origin
+
+
+class LidarScan(NamedTuple):
+    points: np.ndarray  # (N,3) float64, world frame
+    origin: np.ndarray  # (3,) the sensor's position, the origin to insert the cloud from
+
+
+class LidarModel:
+    """The LiDAR of a ScannerConfig (config.lidar); directions are computed once."""
+
+    def __init__(self, config: ScannerConfig, threads: int = 0):
+        self.config = config
+        self.threads = threads
+        self.directions = scan_directions(config)
+
+    @property
+    def n_rays(self) -> int:
+        return len(self.directions)
+
+    def origin(self, world: World, pose) -> np.ndarray:
+        """Sensor position of a robot pose (x, y, yaw[, ...]): height_m above the floor."""
+        return np.array([pose[0], pose[1], world.floor_z + self.config.height_m], np.float64)
+
+    def scan(self, world: World, pose, rng: np.random.Generator | None = None,
+             reported_pose=None) -> LidarScan:
+        """One revolution at the true pose (x, y, yaw): points in the world frame (rng None:
+        no noise). reported_pose: the pose the robot believes it has (pose noise); the cloud
+        and origin are then where it would register them, as a mapping stack would."""
+        origin = self.origin(world, pose)
+        dirs = np.ascontiguousarray(_rotate(self.directions, pose[2]))
+        hit, end = world.dense.cast_rays(origin, dirs, self.config.max_range_m,
+                                         ignore_unknown=True, threads=self.threads)
+        hit = np.asarray(hit, bool)
+        dirs, end = dirs[hit], np.asarray(end)[hit]
+        ranges = entry_ranges(origin, dirs, end, world.resolution)
+        points, _ = measure(origin, dirs, ranges, self.config, rng)
+        if reported_pose is not None:
+            believed = self.origin(world, reported_pose)
+            points = reframe(points, origin, pose[2], believed, reported_pose[2])
+            origin = believed
+        return LidarScan(points, origin)
