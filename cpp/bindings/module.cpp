@@ -8,6 +8,7 @@ void define_dense_grid(py::module_& m);
 void define_grid2d(py::module_& m);
 void define_voxelize(py::module_& m);
 void define_visibility(py::module_& m);
+void define_nbs(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "ESS C++ core (OctoMap, PCL, Eigen)";
@@ -19,4 +20,5 @@ PYBIND11_MODULE(_core, m) {
   define_grid2d(m);
   define_voxelize(m);
   define_visibility(m);
+  define_nbs(m);
 }

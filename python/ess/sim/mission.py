@@ -20,7 +20,7 @@ from ess.evaluation.similarity import compare
 from ess.fileio import atomic_path
 from ess.maps import OccupancyMap
 from ess.planning.nbs import NbsPlanner
-from ess.planning.nbs_core import approximate_static, erase_along_rays
+from ess.planning.nbs_core import approximate_static, approximate_static_batch, erase_along_rays
 from ess.sim import World
 from ess.sim.clouds import PlyAppender, downsample
 from ess.sim.journal import Journal
@@ -118,12 +118,15 @@ class Mission:
                            gain=gain, points=len(points), t=self.robot.t)
 
     def update_static(self, positions) -> None:
-        for pos in positions:
-            t0 = time.perf_counter()
-            stats = approximate_static(self.state.static, self.state.dynamic, pos,
+        t0 = time.perf_counter()
+        if len(positions) == 1:
+            stats = approximate_static(self.state.static, self.state.dynamic, positions[0],
                                        self.config.tls)
-            self.journal.write("static_update", x=pos[0], y=pos[1],
-                               compute_s=time.perf_counter() - t0, **stats)
+        else:  # all PK SPs at once, on one snapshot of the dynamic model
+            stats = approximate_static_batch(self.state.static, self.state.dynamic, positions,
+                                             self.config.tls)
+        self.journal.write("static_update", positions=len(positions),
+                           compute_s=time.perf_counter() - t0, **stats)
 
     def record_coverage(self, phase: str) -> None:
         truth = self.world.truth
@@ -202,7 +205,8 @@ class Mission:
             rows = ["t,x,y,yaw"] + [f"{t:.2f},{x:.3f},{y:.3f},{yaw:.4f}"
                                     for t, x, y, yaw in self.trajectory]
             tmp.write_text("\n".join(rows) + "\n")
-        rows = read_rows(self.out / "coverage.csv")
+        csv = self.out / "coverage.csv"
+        rows = read_rows(csv) if csv.is_file() else []
         plot_coverage(rows, self.out / "coverage.png", title=f"{self.world.name}: similarity")
         self.journal.close()
 

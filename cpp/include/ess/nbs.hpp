@@ -1,0 +1,64 @@
+#pragma once
+// The hot parts of the Next-Best-Scan phase (§3.4): the gain of many scanning position
+// candidates (§3.4.5), the static model approximated from the dynamic one and the
+// dynamic-object eraser (§3.4.3).
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "ess/dense_grid.hpp"
+#include "ess/types.hpp"
+
+namespace ess {
+
+class OccupancyMap;
+
+// Gain of each candidate (§3.4.5): rays in `directions` (unit or not) are cast in the static
+// model, stopping at the first unknown voxel (OctoMap's castRay with ignore_unknown = false;
+// outside the grid counts as unknown). A ray that stops at an unknown voxel -- not at an
+// occupied one, not beyond max_range -- whose centre lies at z in [z_min, z_max] (world z) and
+// at least min_range from the candidate counts that voxel; the gain is the number of distinct
+// voxels counted. Rays are cut where they leave the height band for good, which changes no
+// result (see nbs_gain.cpp). Parallel over candidates (or over rays when they are fewer than
+// the threads); threads <= 0: all. The grid must be a current snapshot of the static model.
+std::vector<int64_t> gains(const DenseGrid& static_grid, const PointsRef& candidates,
+                           const PointsRef& directions, double min_range, double max_range,
+                           double z_min, double z_max, int threads = 0);
+
+struct ApproxStats {
+  size_t visible = 0;         // dynamic-model voxels the TLS would see from the position
+  size_t newly_occupied = 0;  // of those, not occupied in the static model before
+  size_t newly_free = 0;      // voxels on the rays to them that were unknown before
+};
+
+// One approximated static scan (§3.4.3): the dynamic model's occupied voxels (their centres in
+// dynamic_occupied, the grid a snapshot of the same model) that are visible from `position`
+// (visibleTargets, the TLS reverse visibility) become occupied in the static map; the voxels
+// the rays from the position to their centres traverse (end voxel excluded) become free,
+// except voxels occupied in the static map or in the dynamic grid (see nbs_models.cpp). Free
+// space is written as the largest aligned blocks (pruned nodes), not voxel by voxel.
+// Several positions at once (the batch after the PK SPs) = this call once per position; the
+// result does not depend on their order. A DenseGrid of the static map is stale afterwards.
+ApproxStats approximateStatic(OccupancyMap& static_map, const DenseGrid& dynamic_grid,
+                              const PointsRef& dynamic_occupied, const Eigen::Vector3d& position,
+                              double min_range, double max_range, double nadir_exclusion_deg,
+                              int threads = 0);
+
+// Dynamic-object eraser (§3.4.3): for each new point (measured from `origin`, rays longer than
+// max_range > 0 cut there), the voxels occupied in the dynamic map that the ray traverses before
+// the point's voxel are set free: had they been occupied, the point could not have been
+// measured. Voxels that hold a point of this cloud are kept (a grazing ray to a far floor
+// point crosses nearer floor voxels). Returns how many were removed.
+size_t eraseAlongRays(OccupancyMap& dynamic_map, const Eigen::Vector3d& origin,
+                      const PointsRef& points, double max_range, int threads = 0);
+
+// Voxel keys packed in one integer, the order used for sorting and de-duplication.
+inline uint64_t packKey(const octomap::OcTreeKey& k) {
+  return (uint64_t(k[0]) << 32) | (uint64_t(k[1]) << 16) | uint64_t(k[2]);
+}
+inline octomap::OcTreeKey unpackKey(uint64_t p) {
+  return octomap::OcTreeKey(octomap::key_type(p >> 32), octomap::key_type(p >> 16),
+                            octomap::key_type(p));
+}
+
+}  // namespace ess

@@ -1,0 +1,130 @@
+"""Whole missions in the simulator on a small generated hall: files, journal, faults."""
+
+import json
+
+import numpy as np
+import pytest
+from ess.cli import simulate
+from ess.config import load_config
+from ess.maps import OccupancyMap
+from ess.sim import World
+from ess.sim.journal import read_journal
+from ess.sim.mission import Mission, operator_mask, run_mission
+from ess.world.build import build_world
+
+LAYOUT = """# hall: 16 10 4
+# resolution: 0.1
+# start: 1.5 1.5
+name,x,y,z,roll,pitch,yaw,template
+robot1,5.0,5.0,0,0,0,0,manipulator_a
+robot2,11.0,5.0,0,0,0,180,manipulator_b
+closet1,8.0,1.0,0,0,0,0,closet_a
+closet2,8.0,9.0,0,0,0,0,closet_b
+wall1,8.0,5.0,0,0,0,90,fence_c
+"""
+FAST = {"planner.candidate_step_m": 1.0, "planner.candidate_offset_m": 0.5,
+        "robot.inflation_radius_m": 0.4, "tls": "BLK360-0.11", "nbs.candidates": 20,
+        "nbs.min_candidates": 5, "nbs.neighbourhood_m": 8.0, "nbs.gain_step_deg": 2.0,
+        "nbs.gain_threshold": 50}
+
+
+@pytest.fixture(scope="module")
+def hall(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("mission")
+    (folder / "hall.csv").write_text(LAYOUT)
+    build_world(folder / "hall.csv", folder / "world", density=50, progress=False)
+    return folder / "world"
+
+
+def config(**extra):
+    return load_config(overrides={**FAST, **extra})
+
+
+def test_mission_writes_the_mission_folder(hall, tmp_path):
+    out = tmp_path / "m"
+    reason = simulate(hall, out, config(**{"planner.sps": 3, "nbs.max_sps": 5}), None, seed=1,
+                      progress=False)
+    for name in ("config.yaml", "journal.jsonl", "static.bt", "dynamic.bt", "tls.ply",
+                 "lidar.ply", "trajectory.csv", "coverage.csv", "coverage.png", "plan/plan.yaml"):
+        assert (out / name).stat().st_size > 0, name
+    events = read_journal(out / "journal.jsonl")
+    scans = [e for e in events if e["event"] == "scan"]
+    assert 1 <= len(scans) <= 5
+    assert {"index", "phase", "x", "y", "z", "gain", "t"} <= set(scans[0])
+    assert [e["phase"] for e in scans[:3]] == ["PK", "PK", "PK"]
+    stops = [e for e in events if e["event"] == "stop"]
+    assert len(stops) == 1 and stops[0]["reason"] == reason
+    times = [e["t"] for e in events if "t" in e]
+    assert times == sorted(times)  # simulated time only moves forward
+    rows = (out / "coverage.csv").read_text().splitlines()
+    assert len(rows) >= len(scans) + 1
+    static = OccupancyMap.read(out / "static.bt")
+    assert len(static.occupied_centers()) > 1000
+
+
+def test_same_seed_same_mission(hall, tmp_path):
+    runs = []
+    for name in ("a", "b"):
+        simulate(hall, tmp_path / name, config(**{"planner.sps": 2, "nbs.max_sps": 4}), None,
+                 seed=3, progress=False)
+        runs.append([(e["x"], e["y"]) for e in read_journal(tmp_path / name / "journal.jsonl")
+                     if e["event"] == "scan"])
+    assert runs[0] == runs[1]
+
+
+def test_without_prior_the_first_scan_is_at_the_start(hall, tmp_path):
+    simulate(hall, tmp_path / "m", config(**{"nbs.max_sps": 2}), None, seed=0, use_pk=False,
+             progress=False)
+    scans = [e for e in read_journal(tmp_path / "m" / "journal.jsonl") if e["event"] == "scan"]
+    assert scans[0]["phase"] == "NBS"
+    assert (scans[0]["x"], scans[0]["y"]) == pytest.approx((1.5, 1.5), abs=0.1)
+
+
+def test_unreachable_sp_is_skipped_and_recorded(hall, tmp_path):
+    world = World.load(hall)
+    pk = [(1.5, 1.5), (5.0, 5.0), (3.0, 8.0)]  # (5, 5) is inside robot1's pedestal
+    run_mission(world, tmp_path / "m", config(**{"nbs.max_sps": 3}), pk, 3, seed=0,
+                progress=False)
+    events = read_journal(tmp_path / "m" / "journal.jsonl")
+    unreachable = [e for e in events if e["event"] == "unreachable"]
+    assert unreachable and unreachable[0]["x"] == pytest.approx(5.0)
+    assert [(e["x"], e["y"]) for e in events if e["event"] == "scan"][:2] == \
+        [pytest.approx((1.5, 1.5), abs=0.11), pytest.approx((3.0, 8.0), abs=0.11)]
+
+
+def test_nan_points_are_dropped_and_an_empty_cloud_changes_nothing(hall, tmp_path,
+                                                                   monkeypatch):
+    world = World.load(hall)
+    mission = Mission(world, config(), tmp_path, seed=0, progress=False)
+    real_scan = mission.lidar.scan
+
+    def with_nans(*args, **kwargs):
+        points, origin = real_scan(*args, **kwargs)
+        points[::7] = np.nan
+        return points, origin
+
+    monkeypatch.setattr(mission.lidar, "scan", with_nans)
+    mission.lidar_cloud(mission.robot.pose)
+    assert mission.state.dropped_points > 100
+    before = mission.state.dynamic.num_leaf_nodes()
+    monkeypatch.setattr(mission.lidar, "scan", lambda *a, **k: (np.zeros((0, 3)), (1, 1, 1)))
+    mission.lidar_cloud(mission.robot.pose)
+    assert mission.state.dynamic.num_leaf_nodes() == before
+    mission.finish()
+
+
+def test_no_reachable_candidate_ends_at_the_start(hall, tmp_path, monkeypatch):
+    from ess.planning import nbs
+
+    monkeypatch.setattr(nbs.NbsPlanner, "sample", lambda self, *a: np.zeros((0, 2)))
+    reason = simulate(hall, tmp_path / "m", config(**{"nbs.max_sps": 5}), None, seed=0,
+                      use_pk=False, progress=False)
+    assert "no reachable candidate" in reason
+    events = read_journal(tmp_path / "m" / "journal.jsonl")
+    assert json.dumps(events[-1]).count("no reachable candidate") == 1
+
+
+def test_operator_sector_behind_the_robot():
+    pts = np.array([[-1.0, 0.0, 1.0], [1.0, 0.0, 1.0], [-3.0, 0.0, 1.0], [-1.0, 0.9, 1.0]])
+    keep = operator_mask(pts, (0.0, 0.0, 0.7), yaw=0.0, sector_deg=60, distance_m=2.0)
+    assert keep.tolist() == [False, True, True, True]  # 0.9 m aside at 1 m is 42°: kept
