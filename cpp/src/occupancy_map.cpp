@@ -129,7 +129,6 @@ size_t OccupancyMap::insertPointCloud(const PointsRef& points, const Eigen::Vect
   }
   if (cloud.size() > 0) {
     tree_->insertPointCloud(cloud, toPoint(origin), max_range, lazy_eval);
-    if (lazy_eval) tree_->updateInnerOccupancy();
   }
   return dropped;
 }

@@ -74,9 +74,18 @@ class OccupancyMap(_RayCasting):
     def num_leaf_nodes(self) -> int:
         return self._raw.num_leaf_nodes()
 
-    def insert_point_cloud(self, points, origin, max_range: float = -1.0) -> int:
-        """Integrates a cloud seen from origin; returns how many non-finite points were dropped."""
-        return self._raw.insert_point_cloud(as_points(points), np.asarray(origin, float), max_range)
+    def insert_point_cloud(self, points, origin, max_range: float = -1.0,
+                           lazy: bool = False) -> int:
+        """Integrates a cloud seen from origin; returns how many non-finite points were dropped.
+
+        lazy: leave inner nodes stale (much faster for a stream of clouds); call
+        update_inner() before the map is read, written or snapshot.
+        """
+        return self._raw.insert_point_cloud(as_points(points), np.asarray(origin, float),
+                                            max_range, lazy)
+
+    def update_inner(self) -> None:
+        self._raw.update_inner()
 
     def set_occupied(self, points) -> None:
         self._raw.set_occupied(as_points(points))

@@ -26,8 +26,12 @@ class OccupancyMap {
 
   // Integrates a cloud measured from `origin`; rays longer than max_range (<0: no limit)
   // mark free space only up to max_range. Non-finite points are skipped and counted.
+  // lazy_eval leaves inner nodes stale (faster for many clouds): call updateInner() before
+  // the map is read, written or snapshot.
   size_t insertPointCloud(const PointsRef& points, const Eigen::Vector3d& origin,
                           double max_range = -1.0, bool lazy_eval = false);
+
+  void updateInner() { tree_->updateInnerOccupancy(); }
 
   // Sets the voxels containing the points to a definite state (clamped log-odds).
   void setOccupied(const PointsRef& points);

@@ -16,7 +16,7 @@ from tqdm import tqdm
 
 from ess.config import Config, save_config
 from ess.evaluation.coverage import CoverageRow, append_row, plot_coverage, read_rows
-from ess.evaluation.similarity import compare
+from ess.evaluation.similarity import compare, compare_points
 from ess.fileio import atomic_path
 from ess.maps import OccupancyMap
 from ess.planning.nbs import NbsPlanner
@@ -37,7 +37,8 @@ class MissionState:
 
     dynamic: OccupancyMap
     static: OccupancyMap
-    tls_model: OccupancyMap  # the gathered TLS data as a map (for its similarity score)
+    tls_voxels: np.ndarray  # (M, 3) centres of the voxels the TLS points fell in so far
+    dynamic_stale: bool = False  # clouds inserted lazily since the last update_inner()
     scans: int = 0
     clouds: int = 0
     dropped_points: int = 0
@@ -63,7 +64,7 @@ class Mission:
         self.rng = np.random.default_rng(seed)
         self.progress = progress
         res = world.resolution
-        self.state = MissionState(OccupancyMap(res), OccupancyMap(res), OccupancyMap(res))
+        self.state = MissionState(OccupancyMap(res), OccupancyMap(res), np.zeros((0, 3)))
         self.lidar = LidarModel(config.lidar)
         self.tls = TlsModel(config.tls)
         self.robot = Robot(world, config.robot, world.start_xy, rng=self.rng)
@@ -89,7 +90,9 @@ class Mission:
         self.state.clouds += 1
         if nbs.eraser_every and self.state.clouds % nbs.eraser_every == 0:
             erase_along_rays(self.state.dynamic, origin, points, self.config.lidar.max_range_m)
-        self.state.dynamic.insert_point_cloud(points, origin, self.config.lidar.max_range_m)
+        self.state.dynamic.insert_point_cloud(points, origin, self.config.lidar.max_range_m,
+                                              lazy=True)
+        self.state.dynamic_stale = True
         self.lidar_ply.append(points)
 
     def drive(self, goal) -> bool:
@@ -110,27 +113,40 @@ class Mission:
         self.robot.wait(self.config.tls.scan_duration_s)
         self.lidar_cloud(self.robot.pose)  # and a LiDAR cloud at every stop
         self.tls_ply.append(points)
-        if len(points):
-            self.state.tls_model.insert_point_cloud(points, (x, y, z), self.config.tls.max_range_m)
+        if len(points):  # the gathered TLS data, as the voxels its points fall in
+            res = self.world.resolution
+            voxels = np.vstack([self.state.tls_voxels, downsample(points, res)])
+            keys = np.unique(np.floor(voxels / res).astype(np.int64), axis=0)
+            self.state.tls_voxels = (keys + 0.5) * res
         self.state.scans += 1
         self.state.sps.append((x, y, z))
         self.journal.write("scan", index=self.state.scans, phase=phase, x=x, y=y, z=z,
                            gain=gain, points=len(points), t=self.robot.t)
 
+    def dynamic_model(self) -> OccupancyMap:
+        """The dynamic model, its inner nodes brought up to date for reading."""
+        if self.state.dynamic_stale:
+            self.state.dynamic.update_inner()
+            self.state.dynamic_stale = False
+        return self.state.dynamic
+
     def update_static(self, positions) -> None:
+        dynamic = self.dynamic_model()
         t0 = time.perf_counter()
         if len(positions) == 1:
-            stats = approximate_static(self.state.static, self.state.dynamic, positions[0],
+            stats = approximate_static(self.state.static, dynamic, positions[0],
                                        self.config.tls)
         else:  # all PK SPs at once, on one snapshot of the dynamic model
-            stats = approximate_static_batch(self.state.static, self.state.dynamic, positions,
+            stats = approximate_static_batch(self.state.static, dynamic, positions,
                                              self.config.tls)
         self.journal.write("static_update", positions=len(positions),
                            compute_s=time.perf_counter() - t0, **stats)
 
     def record_coverage(self, phase: str) -> None:
         truth = self.world.truth
-        tls, static = compare(self.state.tls_model, truth), compare(self.state.static, truth)
+        # The TLS data are points only (no free space): Eq. 3.8's S_M is their score.
+        tls = compare_points(self.state.tls_voxels, truth)
+        static = compare(self.state.static, truth)
         x, y = self.robot.xy
         append_row(self.out / "coverage.csv",
                    CoverageRow(self.state.scans, phase, x, y, self.robot.t, tls.S, tls.S_M,
@@ -176,7 +192,7 @@ class Mission:
             if self.robot.t >= nbs.time_budget_s:
                 return f"time budget of {nbs.time_budget_s:.0f} s spent"
             t0 = time.perf_counter()
-            decision = planner.decide(self.state.dynamic, self.state.static, self.robot.xy)
+            decision = planner.decide(self.dynamic_model(), self.state.static, self.robot.xy)
             self.journal.write("decision", action=decision.action, reason=decision.reason,
                                gain=decision.gain, candidates=len(decision.candidates),
                                compute_s=time.perf_counter() - t0, t=self.robot.t)
@@ -198,7 +214,7 @@ class Mission:
     # --- output --------------------------------------------------------------------------
     def finish(self) -> None:
         self.state.static.write(self.out / "static.bt")
-        self.state.dynamic.write(self.out / "dynamic.bt")
+        self.dynamic_model().write(self.out / "dynamic.bt")
         self.tls_ply.close()
         self.lidar_ply.close()
         with atomic_path(self.out / "trajectory.csv") as tmp:
