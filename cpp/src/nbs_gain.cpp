@@ -6,20 +6,10 @@
 
 #include "ess/nbs.hpp"
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+#include "ess/parallel.hpp"
 
 namespace ess {
 namespace {
-
-int threadCount(int threads) {
-#ifdef _OPENMP
-  return threads > 0 ? threads : omp_get_max_threads();
-#else
-  return 1;
-#endif
-}
 
 struct Band {
   double min_range, max_range, z_min, z_max;

@@ -9,28 +9,10 @@
 #include "ess/occupancy_map.hpp"
 #include "ess/visibility.hpp"
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+#include "ess/parallel.hpp"
 
 namespace ess {
 namespace {
-
-int threadCount(int threads) {
-#ifdef _OPENMP
-  return threads > 0 ? threads : omp_get_max_threads();
-#else
-  return 1;
-#endif
-}
-
-int threadId() {
-#ifdef _OPENMP
-  return omp_get_thread_num();
-#else
-  return 0;
-#endif
-}
 
 octomap::point3d toPoint(const Eigen::Vector3d& v) {
   return octomap::point3d(float(v.x()), float(v.y()), float(v.z()));

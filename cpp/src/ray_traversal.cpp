@@ -1,9 +1,7 @@
 // Amanatides–Woo traversal over a DenseGrid. The arithmetic (float points, double tMax,
 // the tie rule in the minimum search) is copied from OctoMap 1.9 castRay / computeRayKeys so
 // that both visit the same voxels; only the per-step tree search becomes an array lookup.
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+#include "ess/parallel.hpp"
 
 #include <cmath>
 #include <limits>
@@ -225,10 +223,7 @@ void castMany(const PointsRef& origins, const PointsRef& directions, int threads
   const bool one_origin = origins.rows() == 1;
   if (!one_origin && origins.rows() != n)
     throw std::invalid_argument("origins must be (1,3) or as many rows as directions");
-#ifdef _OPENMP
-  const int nthreads = threads > 0 ? threads : omp_get_max_threads();
-#pragma omp parallel for schedule(dynamic, 1024) num_threads(nthreads)
-#endif
+#pragma omp parallel for schedule(dynamic, 1024) num_threads(threadCount(threads))
   for (Eigen::Index i = 0; i < n; ++i) {
     const Eigen::Index o = one_origin ? 0 : i;
     const octomap::point3d origin(float(origins(o, 0)), float(origins(o, 1)), float(origins(o, 2)));

@@ -6,9 +6,7 @@
 
 #include "ess/occupancy_map.hpp"
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+#include "ess/parallel.hpp"
 
 namespace ess {
 namespace {
@@ -38,14 +36,6 @@ int exposedFaces(const DenseGrid& grid, const octomap::OcTreeKey& k, const octom
     ++n;
   }
   return n;
-}
-
-int threadCount(int threads) {
-#ifdef _OPENMP
-  return threads > 0 ? threads : omp_get_max_threads();
-#else
-  return 1;
-#endif
 }
 
 }  // namespace
