@@ -10,30 +10,16 @@ from ess.maps import OccupancyMap
 from ess.sim import World
 from ess.sim.journal import read_journal
 from ess.sim.mission import Mission, operator_mask, run_mission
-from ess.world.build import build_world
 
-LAYOUT = """# hall: 16 10 4
-# resolution: 0.1
-# start: 1.5 1.5
-name,x,y,z,roll,pitch,yaw,template
-robot1,5.0,5.0,0,0,0,0,manipulator_a
-robot2,11.0,5.0,0,0,0,180,manipulator_b
-closet1,8.0,1.0,0,0,0,0,closet_a
-closet2,8.0,9.0,0,0,0,0,closet_b
-wall1,8.0,5.0,0,0,0,90,fence_c
-"""
 FAST = {"planner.candidate_step_m": 1.0, "planner.candidate_offset_m": 0.5,
         "robot.inflation_radius_m": 0.4, "tls": "BLK360-0.11", "nbs.candidates": 20,
         "nbs.min_candidates": 5, "nbs.neighbourhood_m": 8.0, "nbs.gain_step_deg": 2.0,
         "nbs.gain_threshold": 50}
 
 
-@pytest.fixture(scope="module")
-def hall(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("mission")
-    (folder / "hall.csv").write_text(LAYOUT)
-    build_world(folder / "hall.csv", folder / "world", density=50, progress=False)
-    return folder / "world"
+@pytest.fixture
+def hall(small_world):
+    return small_world
 
 
 def config(**extra):

@@ -10,29 +10,15 @@ import yaml
 from ess.config import load_config
 from ess.planning.pk import run_pk
 from ess.planning.prior import load_prior
-from ess.world.build import build_world
 
 ROOT = Path(__file__).resolve().parents[2]
-LAYOUT = """# hall: 16 10 4
-# resolution: 0.1
-# start: 1.5 1.5
-name,x,y,z,roll,pitch,yaw,template
-robot1,5.0,5.0,0,0,0,0,manipulator_a
-robot2,11.0,5.0,0,0,0,180,manipulator_b
-closet1,8.0,1.0,0,0,0,0,closet_a
-closet2,8.0,9.0,0,0,0,0,closet_b
-wall1,8.0,5.0,0,0,0,90,fence_c
-"""
 SMALL = {"planner.candidate_step_m": 1.0, "planner.candidate_offset_m": 0.5, "planner.sps": 6,
          "robot.inflation_radius_m": 0.4}
 
 
-@pytest.fixture(scope="module")
-def hall(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("pk")
-    (folder / "hall.csv").write_text(LAYOUT)
-    build_world(folder / "hall.csv", folder / "world", density=50, progress=False)
-    return folder / "world"
+@pytest.fixture
+def hall(small_world):
+    return small_world
 
 
 def plan(world, **overrides):
