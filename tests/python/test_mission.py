@@ -114,3 +114,16 @@ def test_operator_sector_behind_the_robot():
     pts = np.array([[-1.0, 0.0, 1.0], [1.0, 0.0, 1.0], [-3.0, 0.0, 1.0], [-1.0, 0.9, 1.0]])
     keep = operator_mask(pts, (0.0, 0.0, 0.7), yaw=0.0, sector_deg=60, distance_m=2.0)
     assert keep.tolist() == [False, True, True, True]  # 0.9 m aside at 1 m is 42°: kept
+
+
+def test_simulate_refuses_a_used_mission_folder(hall, tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "m"
+    out.mkdir()
+    (out / "journal.jsonl").write_text('{"event": "start"}\n')
+    r = subprocess.run([sys.executable, "-m", "ess.cli", "simulate", str(hall), "-o", str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "not empty" in r.stderr and "Traceback" not in r.stderr
+    assert (out / "journal.jsonl").read_text() == '{"event": "start"}\n'  # nothing lost
