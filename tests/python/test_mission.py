@@ -127,3 +127,19 @@ def test_simulate_refuses_a_used_mission_folder(hall, tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and "not empty" in r.stderr and "Traceback" not in r.stderr
     assert (out / "journal.jsonl").read_text() == '{"event": "start"}\n'  # nothing lost
+
+
+def test_plan_on_a_disturbed_twin_run_in_the_real_hall(hall, tmp_path):
+    """Prior and truth differ (§4.3): the plan is made on a copy with robot1 moved by 1.5 m."""
+    from conftest import SMALL_HALL
+    from ess.world.build import build_world
+
+    (tmp_path / "moved.csv").write_text(SMALL_HALL.replace("robot1,5.0,5.0", "robot1,3.5,5.0"))
+    build_world(tmp_path / "moved.csv", tmp_path / "prior", density=20, progress=False)
+    reason = simulate(hall, tmp_path / "m", config(**{"planner.sps": 3, "nbs.max_sps": 4}),
+                      tmp_path / "prior", seed=0, progress=False)
+    assert reason
+    plan = (tmp_path / "m" / "plan" / "plan.yaml").read_text()
+    assert str(tmp_path / "prior") in plan  # planned on the prior ...
+    events = read_journal(tmp_path / "m" / "journal.jsonl")
+    assert sum(e["event"] == "scan" for e in events) >= 3  # ... scanned in the truth
