@@ -84,6 +84,11 @@ class OccupancyMap(_RayCasting):
         return self._raw.insert_point_cloud(as_points(points), np.asarray(origin, float),
                                             max_range, lazy)
 
+    def insert_point_cloud_parallel(self, points, origin, max_range: float = -1.0) -> int:
+        """insert_point_cloud(lazy=True) with the rays walked on all threads; same result."""
+        return self._raw.insert_point_cloud_parallel(as_points(points), np.asarray(origin, float),
+                                                     max_range)
+
     def update_inner(self) -> None:
         self._raw.update_inner()
 

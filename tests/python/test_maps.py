@@ -82,3 +82,22 @@ def test_dense_traversal_on_sparse_occupied_only_map():
         np.testing.assert_array_equal(h1, h2)
         np.testing.assert_allclose(e1[h1], e2[h1], atol=1e-6)
         assert 0.05 < h1.mean() < 1.0
+
+
+def test_parallel_insertion_equals_octomaps():
+    rng = np.random.default_rng(5)
+    origin = np.array([0.33, -0.21, 1.07])
+    cloud = origin + rng.normal(size=(20000, 3)) * [6.0, 6.0, 1.5]
+    cloud[::50] = np.nan  # dropped and counted by both
+    a, b = OccupancyMap(0.1), OccupancyMap(0.1)
+    for _ in range(2):  # a second cloud updates what the first one made
+        assert a.insert_point_cloud(cloud, origin, 8.0, lazy=True) == 400
+        assert b.insert_point_cloud_parallel(cloud, origin, 8.0) == 400
+        cloud = cloud + [0.5, 0.0, 0.0]
+        origin = origin + [0.5, 0.0, 0.0]
+    a.update_inner()
+    b.update_inner()
+    ga, gb = DenseGrid.from_map(a), DenseGrid.from_map(b)
+    assert ga.dims == gb.dims
+    np.testing.assert_array_equal(ga.array(), gb.array())
+    assert ga.count(OCCUPIED) > 1000 and ga.count(FREE) > 100000

@@ -31,6 +31,10 @@ class OccupancyMap {
   size_t insertPointCloud(const PointsRef& points, const Eigen::Vector3d& origin,
                           double max_range = -1.0, bool lazy_eval = false);
 
+  // The same update as insertPointCloud(lazy_eval = true), with the rays walked in parallel
+  // (cloud_insertion.cpp). Inner nodes are left stale: call updateInner() before reading.
+  size_t insertPointCloudParallel(const PointsRef& points, const Eigen::Vector3d& origin,
+                                  double max_range = -1.0, int threads = 0);
   void updateInner() { tree_->updateInnerOccupancy(); }
 
   // Sets the voxels containing the points to a definite state (clamped log-odds).

@@ -90,8 +90,8 @@ class Mission:
         self.state.clouds += 1
         if nbs.eraser_every and self.state.clouds % nbs.eraser_every == 0:
             erase_along_rays(self.state.dynamic, origin, points, self.config.lidar.max_range_m)
-        self.state.dynamic.insert_point_cloud(points, origin, self.config.lidar.max_range_m,
-                                              lazy=True)
+        self.state.dynamic.insert_point_cloud_parallel(points, origin,
+                                                       self.config.lidar.max_range_m)
         self.state.dynamic_stale = True
         self.lidar_ply.append(points)
 
