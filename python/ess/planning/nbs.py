@@ -47,8 +47,15 @@ class NbsPlanner:
         self.rejected: list[tuple[float, float]] = []  # targets the robot could not reach
 
     def footprint_grid(self, world_model: OccupancyMap) -> Grid2D:
-        """Cells where the robot's footprint is known free in the world model (§3.4.4)."""
+        """Cells where the robot's footprint is known free in the world model (§3.4.4).
+
+        The band starts clear of the floor's LiDAR noise: floor hits scatter by about two
+        range-noise sigmas above the floor voxel, and counted as obstacles they would wall
+        the robot in (on the sample hall they doubled the occupied cells).
+        """
         lo, hi = self.config.planner.z_band
+        noise = max(self.config.lidar.range_noise_m, self.config.lidar.range_noise_far_m)
+        lo = max(lo, 2.0 * noise + world_model.resolution)
         grid = Grid2D.from_octree(world_model, self.floor_z + lo, self.floor_z + hi)
         return grid.inflate(self.config.robot.inflation_m, unknown_as_occupied=True)
 
