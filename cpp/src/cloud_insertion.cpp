@@ -1,9 +1,17 @@
-// Cloud insertion with the rays walked in parallel: the same update as OctoMap's
-// insertPointCloud (free along every ray, occupied at every end point, occupied wins), but
-// its single-threaded hash-set collection of ray keys becomes per-thread vectors merged by
-// sorting. Mission clouds come every 0.5 m, so this runs hundreds of times per mission.
+// Cloud insertion with the work spread over threads: the same update as OctoMap's
+// insertPointCloud (free along every ray, occupied at every end point, occupied wins, each
+// voxel updated once), in three steps.
+//  1. The rays are walked in parallel; their keys go into per-thread bitsets over the box
+//     the cloud spans, which de-duplicate them without OctoMap's single-threaded hash set
+//     (a mission's LiDAR cloud walks ~13M voxels of which ~3.6M are distinct).
+//  2. The bitsets are merged and read out in raster order (z fastest).
+//  3. Voxels that already exist are updated in parallel (leaf values only: the tree's
+//     structure does not change, so threads never touch the same memory); new voxels and
+//     voxels inside pruned nodes go through OctoMap's own updateNode, one by one.
+// Mission clouds come every 0.5 m, so this runs hundreds of times per mission.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include "ess/occupancy_map.hpp"
@@ -12,28 +20,217 @@
 namespace ess {
 namespace {
 
-uint64_t pack(const octomap::OcTreeKey& k) {
+using octomap::OcTreeKey;
+using octomap::OcTreeNode;
+
+// Beyond this many voxels in the cloud's box (per thread, one bit each: 128 MiB) the keys
+// are collected in vectors and sorted instead.
+constexpr uint64_t kMaxBoxVoxels = uint64_t(1) << 30;
+
+uint64_t pack(const OcTreeKey& k) {
   return (uint64_t(k[0]) << 32) | (uint64_t(k[1]) << 16) | uint64_t(k[2]);
 }
 
-octomap::OcTreeKey unpack(uint64_t p) {
-  return octomap::OcTreeKey(octomap::key_type(p >> 32), octomap::key_type((p >> 16) & 0xFFFF),
-                            octomap::key_type(p & 0xFFFF));
+OcTreeKey unpack(uint64_t p) {
+  return OcTreeKey(octomap::key_type(p >> 32), octomap::key_type((p >> 16) & 0xFFFF),
+                   octomap::key_type(p & 0xFFFF));
 }
 
-std::vector<uint64_t> sortedUnion(std::vector<std::vector<uint64_t>>& parts) {
-  for (auto& part : parts) {
-    std::sort(part.begin(), part.end());
-    part.erase(std::unique(part.begin(), part.end()), part.end());
+// The keys of a box of voxels as bit positions, z fastest (the order of packed keys).
+struct KeyBox {
+  OcTreeKey lo;
+  uint64_t nx = 0, ny = 0, nz = 0;
+
+  uint64_t size() const { return nx * ny * nz; }
+  uint64_t words() const { return (size() + 63) / 64; }
+  uint64_t packedAt(uint64_t i) const {
+    const uint64_t z = i % nz, y = (i / nz) % ny, x = i / (nz * ny);
+    return ((x + lo[0]) << 32) | ((y + lo[1]) << 16) | (z + lo[2]);
   }
+};
+
+// Per-thread collectors of the keys the rays cross (freeKey) and end in (occupiedKey).
+struct BitSink {
+  const KeyBox* box;
+  std::vector<uint64_t> free_bits, occupied_bits;
+  bool stray = false;  // a key outside the box (never seen; then the cloud is redone by vector)
+  explicit BitSink(const KeyBox& b) : box(&b), free_bits(b.words()), occupied_bits(b.words()) {}
+  void set(std::vector<uint64_t>& bits, const OcTreeKey& k) {
+    const uint64_t x = uint64_t(k[0] - box->lo[0]), y = uint64_t(k[1] - box->lo[1]),
+                   z = uint64_t(k[2] - box->lo[2]);  // wraps to huge when below lo
+    if (x >= box->nx || y >= box->ny || z >= box->nz) {
+      stray = true;
+      return;
+    }
+    const uint64_t i = (x * box->ny + y) * box->nz + z;
+    bits[i >> 6] |= uint64_t(1) << (i & 63);
+  }
+  void freeKey(const OcTreeKey& k) { set(free_bits, k); }
+  void occupiedKey(const OcTreeKey& k) { set(occupied_bits, k); }
+};
+
+struct VectorSink {
+  std::vector<uint64_t> free_keys, occupied_keys;
+  void freeKey(const OcTreeKey& k) { free_keys.push_back(pack(k)); }
+  void occupiedKey(const OcTreeKey& k) { occupied_keys.push_back(pack(k)); }
+};
+
+// Ray ends as OctoMap takes them: float points; a point beyond max range frees space up to
+// max range only and marks nothing occupied.
+struct RayEnds {
+  std::vector<octomap::point3d> points;
+  std::vector<char> in_range;
+};
+
+template <class Sink>
+void walkRays(const octomap::OcTree& tree, const octomap::point3d& o, const RayEnds& ends,
+              std::vector<Sink>& sinks) {
+  const int64_t count = int64_t(ends.points.size());
+#pragma omp parallel num_threads(int(sinks.size()))
+  {
+    octomap::KeyRay ray;
+    Sink& sink = sinks[threadId()];
+#pragma omp for schedule(dynamic, 512)
+    for (int64_t i = 0; i < count; ++i) {
+      const octomap::point3d& p = ends.points[i];
+      if (tree.computeRayKeys(o, p, ray))
+        for (const auto& k : ray) sink.freeKey(k);
+      OcTreeKey end;
+      if (ends.in_range[i] && tree.coordToKeyChecked(p, end)) sink.occupiedKey(end);
+    }
+  }
+}
+
+// Sorted distinct free (minus occupied) and occupied keys from the per-thread bitsets.
+void readBits(const KeyBox& box, std::vector<BitSink>& sinks, int threads,
+              std::vector<uint64_t>& free, std::vector<uint64_t>& occupied) {
+  const int64_t words = int64_t(box.words());
+  std::vector<std::vector<uint64_t>> free_parts(threads), occupied_parts(threads);
+#pragma omp parallel num_threads(threads)
+  {
+    std::vector<uint64_t>& f = free_parts[threadId()];
+    std::vector<uint64_t>& o = occupied_parts[threadId()];
+#pragma omp for schedule(static)  // static: thread t gets the t-th range, so parts concatenate sorted
+    for (int64_t w = 0; w < words; ++w) {
+      uint64_t fw = 0, ow = 0;
+      for (const BitSink& s : sinks) {
+        fw |= s.free_bits[w];
+        ow |= s.occupied_bits[w];
+      }
+      fw &= ~ow;  // occupied wins
+      for (; fw; fw &= fw - 1) f.push_back(box.packedAt(uint64_t(w) * 64 + __builtin_ctzll(fw)));
+      for (; ow; ow &= ow - 1) o.push_back(box.packedAt(uint64_t(w) * 64 + __builtin_ctzll(ow)));
+    }
+  }
+  for (int t = 0; t < threads; ++t) {
+    free.insert(free.end(), free_parts[t].begin(), free_parts[t].end());
+    occupied.insert(occupied.end(), occupied_parts[t].begin(), occupied_parts[t].end());
+  }
+}
+
+std::vector<uint64_t> sortedUnion(std::vector<VectorSink>& sinks, bool occupied) {
   std::vector<uint64_t> out;
-  for (auto& part : parts) {
-    std::vector<uint64_t> merged;
-    merged.reserve(out.size() + part.size());
-    std::set_union(out.begin(), out.end(), part.begin(), part.end(), std::back_inserter(merged));
-    out.swap(merged);
+  for (VectorSink& s : sinks) {
+    std::vector<uint64_t>& part = occupied ? s.occupied_keys : s.free_keys;
+    out.insert(out.end(), part.begin(), part.end());
+    std::vector<uint64_t>().swap(part);
   }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
   return out;
+}
+
+// Finds the leaf of a key at the finest depth, reusing the path of the previous key: keys in
+// raster order share most of it, so a lookup descends a level or two, not sixteen.
+class LeafFinder {
+ public:
+  explicit LeafFinder(const octomap::OcTree& tree) : tree_(tree), depth_(tree.getTreeDepth()) {}
+
+  // nullptr when the voxel does not exist at the finest depth (new, or inside a pruned node).
+  OcTreeNode* find(const OcTreeKey& k) {
+    unsigned d = 0;
+    if (valid_ > 0) {
+      const unsigned diff = unsigned((k[0] ^ last_[0]) | (k[1] ^ last_[1]) | (k[2] ^ last_[2]));
+      const unsigned shared = diff ? depth_ - (32 - __builtin_clz(diff)) : depth_;
+      d = std::min(shared, valid_ - 1);
+    } else {
+      path_[0] = tree_.getRoot();
+      if (path_[0] == nullptr) return nullptr;
+    }
+    last_ = k;
+    for (; d < depth_; ++d) {
+      const unsigned child = octomap::computeChildIdx(k, int(depth_ - 1 - d));
+      if (!tree_.nodeChildExists(path_[d], child)) {
+        valid_ = d + 1;
+        return nullptr;
+      }
+      path_[d + 1] = const_cast<OcTreeNode*>(tree_.getNodeChild(path_[d], child));
+    }
+    valid_ = depth_ + 1;
+    return path_[depth_];
+  }
+
+ private:
+  const octomap::OcTree& tree_;
+  const unsigned depth_;
+  OcTreeNode* path_[17] = {};
+  OcTreeKey last_;
+  unsigned valid_ = 0;  // path_[0 .. valid_-1] belong to last_
+};
+
+// One hit or miss for every key (sorted): existing leaves in parallel, the rest serially.
+void applyUpdates(octomap::OcTree& tree, const std::vector<uint64_t>& keys, bool hit,
+                  int threads) {
+  const float update = hit ? tree.getProbHitLog() : tree.getProbMissLog();
+  const float clamp_min = tree.getClampingThresMinLog();
+  const float clamp_max = tree.getClampingThresMaxLog();
+  const int64_t n = int64_t(keys.size());
+  std::vector<std::vector<uint64_t>> deferred(threads);
+#pragma omp parallel num_threads(threads)
+  {
+    LeafFinder finder(tree);
+    std::vector<uint64_t>& later = deferred[threadId()];
+#pragma omp for schedule(static)
+    for (int64_t i = 0; i < n; ++i) {
+      OcTreeNode* leaf = finder.find(unpack(keys[i]));
+      if (leaf == nullptr) {
+        later.push_back(keys[i]);
+        continue;
+      }
+      // OctoMap's early abort: a clamped voxel does not move further the same way.
+      const float value = leaf->getLogOdds();
+      if (hit ? value >= clamp_max : value <= clamp_min) continue;
+      tree.updateNodeLogOdds(leaf, update);
+    }
+  }
+  for (const auto& part : deferred)
+    for (const uint64_t k : part) tree.updateNode(unpack(k), hit, true);
+}
+
+// The box of keys a cloud's rays can touch: origin and (range-cut) end points, one voxel of
+// margin; empty (size 0) when a key is out of the map.
+KeyBox cloudBox(const octomap::OcTree& tree, const octomap::point3d& o,
+                const std::vector<octomap::point3d>& ends) {
+  KeyBox box;
+  OcTreeKey lo, hi, k;
+  if (!tree.coordToKeyChecked(o, lo)) return box;
+  hi = lo;
+  for (const auto& p : ends) {
+    if (!tree.coordToKeyChecked(p, k)) return box;
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], k[a]);
+      hi[a] = std::max(hi[a], k[a]);
+    }
+  }
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = lo[a] > 0 ? lo[a] - 1 : 0;
+    hi[a] = hi[a] < 0xFFFF ? hi[a] + 1 : 0xFFFF;
+  }
+  box.lo = lo;
+  box.nx = hi[0] - lo[0] + 1u;
+  box.ny = hi[1] - lo[1] + 1u;
+  box.nz = hi[2] - lo[2] + 1u;
+  return box;
 }
 
 }  // namespace
@@ -44,37 +241,41 @@ size_t OccupancyMap::insertPointCloudParallel(const PointsRef& points,
   octomap::OcTree& tree = *tree_;
   const octomap::point3d o(float(origin.x()), float(origin.y()), float(origin.z()));
   const int n = threadCount(threads);
-  std::vector<std::vector<uint64_t>> free_parts(n), occupied_parts(n);
+  RayEnds ends;
+  ends.points.reserve(points.rows());
+  ends.in_range.reserve(points.rows());
   size_t dropped = 0;
-#pragma omp parallel num_threads(n) reduction(+ : dropped)
-  {
-    octomap::KeyRay ray;
-    std::vector<uint64_t>& free_keys = free_parts[threadId()];
-    std::vector<uint64_t>& occupied_keys = occupied_parts[threadId()];
-#pragma omp for schedule(dynamic, 512)
-    for (Eigen::Index i = 0; i < points.rows(); ++i) {
-      if (!points.row(i).allFinite()) {
-        ++dropped;
-        continue;
-      }
-      octomap::point3d p(float(points(i, 0)), float(points(i, 1)), float(points(i, 2)));
-      // As OctoMap: a point beyond max range only frees space up to max range.
-      const bool in_range = max_range < 0 || (p - o).norm() <= max_range;
-      if (!in_range) p = o + (p - o).normalized() * float(max_range);
-      if (tree.computeRayKeys(o, p, ray))
-        for (const auto& k : ray) free_keys.push_back(pack(k));
-      octomap::OcTreeKey end;
-      if (in_range && tree.coordToKeyChecked(p, end)) occupied_keys.push_back(pack(end));
+  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+    if (!points.row(i).allFinite()) {
+      ++dropped;
+      continue;
     }
+    octomap::point3d p(float(points(i, 0)), float(points(i, 1)), float(points(i, 2)));
+    const bool near = max_range < 0 || (p - o).norm() <= max_range;
+    if (!near) p = o + (p - o).normalized() * float(max_range);
+    ends.points.push_back(p);
+    ends.in_range.push_back(near);
   }
-  const std::vector<uint64_t> occupied = sortedUnion(occupied_parts);
-  const std::vector<uint64_t> all_free = sortedUnion(free_parts);
-  std::vector<uint64_t> free;
-  free.reserve(all_free.size());
-  std::set_difference(all_free.begin(), all_free.end(), occupied.begin(), occupied.end(),
-                      std::back_inserter(free));
-  for (const uint64_t k : free) tree.updateNode(unpack(k), false, true);
-  for (const uint64_t k : occupied) tree.updateNode(unpack(k), true, true);
+
+  std::vector<uint64_t> free, occupied;
+  const KeyBox box = cloudBox(tree, o, ends.points);
+  bool done = false;
+  if (box.size() > 0 && box.size() <= kMaxBoxVoxels) {
+    std::vector<BitSink> sinks(static_cast<size_t>(n), BitSink{box});
+    walkRays(tree, o, ends, sinks);
+    done = std::none_of(sinks.begin(), sinks.end(), [](const BitSink& s) { return s.stray; });
+    if (done) readBits(box, sinks, n, free, occupied);
+  }
+  if (!done) {
+    std::vector<VectorSink> sinks(static_cast<size_t>(n));
+    walkRays(tree, o, ends, sinks);
+    occupied = sortedUnion(sinks, true);
+    const std::vector<uint64_t> all_free = sortedUnion(sinks, false);
+    std::set_difference(all_free.begin(), all_free.end(), occupied.begin(), occupied.end(),
+                        std::back_inserter(free));
+  }
+  applyUpdates(tree, free, false, n);
+  applyUpdates(tree, occupied, true, n);
   return dropped;
 }
 

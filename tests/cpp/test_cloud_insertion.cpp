@@ -1,0 +1,125 @@
+// insertPointCloudParallel against OctoMap's own insertPointCloud: the same leaves with the
+// same log-odds, bit for bit, whatever path a voxel takes (new, existing, pruned, clamped).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <map>
+#include <random>
+#include <tuple>
+
+#include "ess/occupancy_map.hpp"
+
+using ess::OccupancyMap;
+using ess::Points;
+
+namespace {
+
+using Leaves = std::map<std::tuple<int, int, int, unsigned>, float>;
+
+Leaves leaves(const OccupancyMap& map) {
+  Leaves out;
+  const octomap::OcTree& tree = map.tree();
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    const octomap::OcTreeKey k = it.getKey();
+    out[{k[0], k[1], k[2], it.getDepth()}] = it->getLogOdds();
+  }
+  return out;
+}
+
+// A room-like cloud: points on the walls of a box around the origin, plus scattered clutter.
+Points roomCloud(std::mt19937& rng, const Eigen::Vector3d& origin, int n) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Points cloud(n, 3);
+  for (int i = 0; i < n; ++i) {
+    Eigen::Vector3d d(u(rng), u(rng), 0.4 * u(rng));
+    if (i % 5 == 0) {
+      d *= 3.0;  // clutter inside the room
+    } else {
+      d /= d.cwiseAbs().cwiseQuotient(Eigen::Vector3d(6.0, 4.0, 1.5)).maxCoeff();
+    }
+    cloud.row(i) = (origin + d).transpose();
+  }
+  return cloud;
+}
+
+void expectSameLeaves(const OccupancyMap& a, const OccupancyMap& b) {
+  const Leaves la = leaves(a), lb = leaves(b);
+  ASSERT_EQ(la.size(), lb.size());
+  size_t differ = 0;
+  for (const auto& [key, value] : la) {
+    const auto it = lb.find(key);
+    if (it == lb.end() || it->second != value) ++differ;
+  }
+  EXPECT_EQ(differ, 0u);
+}
+
+}  // namespace
+
+TEST(CloudInsertion, EqualsOctomapOverManyCloudsAndThreadCounts) {
+  for (int threads : {1, 2, 3}) {
+    std::mt19937 rng(7);
+    OccupancyMap reference(0.1), parallel(0.1);
+    Eigen::Vector3d origin(0.33, -0.21, 1.07);
+    // Twelve clouds from nearby origins: existing voxels climb to the clamping bounds and
+    // stay there, new ones appear at the edges, and some free voxels turn occupied.
+    for (int c = 0; c < 12; ++c) {
+      Points cloud = roomCloud(rng, origin, 6000);
+      cloud(c, 0) = std::numeric_limits<double>::quiet_NaN();
+      EXPECT_EQ(reference.insertPointCloud(cloud, origin, 5.0, true), 1u);
+      EXPECT_EQ(parallel.insertPointCloudParallel(cloud, origin, 5.0, threads), 1u);
+      origin += Eigen::Vector3d(0.37, 0.11, 0.0);
+    }
+    expectSameLeaves(reference, parallel);
+    EXPECT_GT(leaves(reference).size(), 50000u);
+  }
+}
+
+TEST(CloudInsertion, EqualsOctomapOnAPrunedTree) {
+  std::mt19937 rng(11);
+  OccupancyMap reference(0.1), parallel(0.1);
+  const Eigen::Vector3d origin(0.05, 0.05, 0.05);
+  for (int c = 0; c < 6; ++c) {  // free space clamped everywhere: prunable
+    const Points cloud = roomCloud(rng, origin, 4000);
+    reference.insertPointCloud(cloud, origin, -1.0, false);
+    parallel.insertPointCloud(cloud, origin, -1.0, false);
+  }
+  reference.tree().prune();
+  parallel.tree().prune();
+  const size_t pruned = parallel.tree().size();
+  // Voxels inside pruned nodes are expanded by OctoMap's updateNode, as it would.
+  const Points cloud = roomCloud(rng, origin + Eigen::Vector3d(0.5, 0.3, 0.0), 4000);
+  reference.insertPointCloud(cloud, origin, -1.0, true);
+  parallel.insertPointCloudParallel(cloud, origin, -1.0, 2);
+  EXPECT_GT(parallel.tree().size(), pruned);
+  expectSameLeaves(reference, parallel);
+}
+
+TEST(CloudInsertion, HugeBoxFallsBackToSortedKeys) {
+  // End points kilometres apart: the box of keys would need > 2^30 bits.
+  Points cloud(4, 3);
+  cloud << 2500.0, 1.0, 2.0, -2500.0, -3.0, 40.0, 3.0, 2400.0, -30.0, -7.0, -2450.0, 1.0;
+  OccupancyMap reference(0.1), parallel(0.1);
+  const Eigen::Vector3d origin(0.0, 0.0, 0.0);
+  reference.insertPointCloud(cloud, origin, -1.0, true);
+  parallel.insertPointCloudParallel(cloud, origin, -1.0, 2);
+  expectSameLeaves(reference, parallel);
+  EXPECT_EQ(parallel.occupiedCenters().rows(), 4);
+}
+
+TEST(CloudInsertion, PointsBeyondMaxRangeOnlyFreeSpace) {
+  Points cloud(2, 3);
+  cloud << 9.05, 0.05, 0.05, 2.05, 0.05, 0.05;
+  OccupancyMap reference(0.1), parallel(0.1);
+  const Eigen::Vector3d origin(0.05, 0.05, 0.05);
+  reference.insertPointCloud(cloud, origin, 4.0, true);
+  parallel.insertPointCloudParallel(cloud, origin, 4.0, 2);
+  expectSameLeaves(reference, parallel);
+  EXPECT_EQ(parallel.occupiedCenters().rows(), 1);  // only the point within range
+}
+
+TEST(CloudInsertion, EmptyCloudChangesNothing) {
+  OccupancyMap map(0.1);
+  EXPECT_EQ(map.insertPointCloudParallel(Points(0, 3), Eigen::Vector3d::Zero(), 5.0, 2), 0u);
+  EXPECT_EQ(map.numLeafNodes(), 0u);
+}
