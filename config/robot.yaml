@@ -8,3 +8,7 @@ safety_margin_m: 0.05    # localisation error ≈ 3 cm (§4.1) + the half-cell r
 inflation_radius_m: null # null: half the diagonal + safety_margin_m; a number overrides both
 speed_m_s: 1.0           # §2.2.1: "up to 1 m/s"; used for the mission-time estimate
 accel_m_s2: 3.0          # §2.2.1: maximum acceleration 3 m/s²
+# Localisation error of the simulated robot (N(0, σ) per pose, no drift): the models are
+# built from the poses it believes, the sensors measure from the true ones. 0 = perfect.
+pose_noise_xy_m: 0.0     # the thesis measured ≈ 3 cm (§4.1)
+pose_noise_yaw_deg: 0.0  # degrees (σ of the heading)

@@ -23,23 +23,37 @@ std::vector<uint8_t> chessboardClearance(const std::vector<int8_t>& states,
         const bool blocks = states[i] == kOccupied || (unknown_blocks && states[i] == kUnknown);
         d[(x + 1) + (y + 1) * sy + (z + 1) * sz] = blocks ? 0 : 255;
       }
-  // The 13 neighbours that come before a voxel in x-fastest order (negative offsets).
-  std::ptrdiff_t before[13];
-  int n = 0;
-  for (int dz = -1; dz <= 0; ++dz)
-    for (int dy = -1; dy <= 1; ++dy)
-      for (int dx = -1; dx <= 1; ++dx)
-        if (dx + dy * sy + dz * sz < 0) before[n++] = dx + dy * sy + dz * sz;
+  // A sweep takes, for every voxel in turn, the minimum of itself and 1 + each of its 13
+  // neighbours already swept (the 9 of the previous slice, the 3 of the previous row, the
+  // previous voxel in its row). Row by row: the 12 in other rows are final, so their minimum
+  // is taken for the whole row at once (loops the compiler vectorises); then the row's own
+  // chain, voxel after voxel.
+  std::vector<uint8_t> column(px);
   auto sweep = [&](int sign) {
     for (int zz = 1; zz < pz - 1; ++zz)
       for (int yy = 1; yy < py - 1; ++yy) {
         const int z = sign > 0 ? zz : pz - 1 - zz, y = sign > 0 ? yy : py - 1 - yy;
-        std::ptrdiff_t v = (sign > 0 ? 1 : px - 2) + y * sy + z * sz;
-        for (int x = 1; x < px - 1; ++x, v += sign) {
-          int best = d[v];
-          if (best == 0) continue;
-          for (int j = 0; j < 13; ++j) best = std::min(best, d[v + sign * before[j]] + 1);
-          d[v] = uint8_t(std::min(best, 255));
+        uint8_t* row = &d[y * sy + z * sz];
+        const uint8_t* slice = row - sign * sz;  // the previous slice's row y
+        const uint8_t *a = slice - sy, *b = slice, *c = slice + sy, *e = row - sign * sy;
+        for (int x = 0; x < px; ++x) column[x] = std::min(std::min(a[x], b[x]), std::min(c[x], e[x]));
+        for (int x = 1; x < px - 1; ++x) {
+          const uint8_t m = std::min(std::min(column[x - 1], column[x]), column[x + 1]);
+          row[x] = std::min(row[x], uint8_t(m == 255 ? 255 : m + 1));
+        }
+        // The chain r[x] = min(r[x], r[x-1] + 1) is r[x] = min_j (r[j] + |x - j|) over the
+        // voxels swept before: a running minimum of r[j] -/+ j, one cycle per voxel.
+        int best = 1 << 20;
+        if (sign > 0) {
+          for (int x = 0; x < px - 1; ++x) {
+            best = std::min(best, int(row[x]) - x);
+            row[x] = uint8_t(std::min(255, best + x));
+          }
+        } else {
+          for (int x = px - 1; x >= 1; --x) {
+            best = std::min(best, int(row[x]) + x);
+            row[x] = uint8_t(std::min(255, best - x));
+          }
         }
       }
   };

@@ -7,6 +7,8 @@
 
 #include "ess/clearance.hpp"
 #include "ess/occupancy_map.hpp"
+#include "ess/octree_walk.hpp"
+#include "ess/parallel.hpp"
 
 namespace ess {
 
@@ -23,17 +25,22 @@ DenseGrid::DenseGrid(double resolution, const octomap::OcTreeKey& min_key,
 void DenseGrid::refreshClearance() {
   for (int d = 0; d < 3; ++d) brick_dims_[d] = (dims_[d] + (1 << kBrickShift) - 1) >> kBrickShift;
   const size_t n_bricks = size_t(brick_dims_[0]) * brick_dims_[1] * brick_dims_[2];
-  for (const bool ignore_unknown : {true, false}) {
+  // The two fields are independent: one thread each.
+#pragma omp parallel for num_threads(2) schedule(static, 1)
+  for (int field = 0; field < 2; ++field) {
+    const bool ignore_unknown = field == 0;
     const std::vector<uint8_t> fine = chessboardClearance(data_, dims_, !ignore_unknown, !ignore_unknown);
     std::vector<uint8_t>& coarse = ignore_unknown ? clearance_occupied_ : clearance_stopping_;
     coarse.assign(n_bricks, 255);
     size_t i = 0;
     for (int z = 0; z < dims_[2]; ++z)
-      for (int y = 0; y < dims_[1]; ++y)
+      for (int y = 0; y < dims_[1]; ++y) {
+        uint8_t* bricks = &coarse[brickIndex(0, y, z)];
         for (int x = 0; x < dims_[0]; ++x, ++i) {
-          uint8_t& c = coarse[brickIndex(x, y, z)];
+          uint8_t& c = bricks[x >> kBrickShift];
           c = std::min(c, fine[i]);
         }
+      }
   }
   clearance_valid_ = true;
 }
@@ -46,17 +53,21 @@ uint8_t DenseGrid::clearance(const octomap::OcTreeKey& key, bool ignore_unknown)
 
 DenseGrid DenseGrid::fromMap(const OccupancyMap& map, int padding) {
   const octomap::OcTree& tree = map.tree();
+  const std::vector<LeafRef> parts = walkParts(tree);
   std::array<int, 3> lo{65535, 65535, 65535}, hi{-1, -1, -1};
-  const unsigned max_depth = tree.getTreeDepth();
-  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
-    // A leaf at depth d covers 2^(16-d) finest keys starting at its key with low bits cleared.
-    const int span = 1 << (max_depth - it.getDepth());
-    const octomap::OcTreeKey k = it.getKey();
-    for (int d = 0; d < 3; ++d) {
-      const int first = int(k[d]) & ~(span - 1);
-      lo[d] = std::min(lo[d], first);
-      hi[d] = std::max(hi[d], first + span - 1);
-    }
+#pragma omp parallel
+  {
+    std::array<int, 3> my_lo = lo, my_hi = hi;
+#pragma omp for schedule(dynamic, 4) nowait
+    for (size_t p = 0; p < parts.size(); ++p)
+      walkLeaves(tree, parts[p], [&](const LeafRef& leaf) {
+        for (int d = 0; d < 3; ++d) {
+          my_lo[d] = std::min(my_lo[d], int(leaf.key[d]));
+          my_hi[d] = std::max(my_hi[d], int(leaf.key[d]) + leaf.span(tree) - 1);
+        }
+      });
+#pragma omp critical
+    for (int d = 0; d < 3; ++d) lo[d] = std::min(lo[d], my_lo[d]), hi[d] = std::max(hi[d], my_hi[d]);
   }
   if (hi[0] < 0) return DenseGrid(tree.getResolution(), octomap::OcTreeKey(32768, 32768, 32768), {0, 0, 0});
   octomap::OcTreeKey min_key;
@@ -76,22 +87,22 @@ void DenseGrid::update(const OccupancyMap& map) {
   if (std::abs(tree.getResolution() - resolution_) > 1e-12)
     throw std::invalid_argument("DenseGrid::update: map resolution differs from the grid's");
   std::fill(data_.begin(), data_.end(), int8_t(kUnknown));
-  const unsigned max_depth = tree.getTreeDepth();
-  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
-    const int8_t s = tree.isNodeOccupied(*it) ? kOccupied : kFree;
-    const int span = 1 << (max_depth - it.getDepth());
-    const octomap::OcTreeKey k = it.getKey();
-    int a[3], b[3];
-    for (int d = 0; d < 3; ++d) {
-      const int first = int(k[d]) & ~(span - 1);
-      a[d] = std::max(first, int(min_key_[d]));
-      b[d] = std::min(first + span, int(min_key_[d]) + dims_[d]);
-    }
-    for (int z = a[2]; z < b[2]; ++z)
-      for (int y = a[1]; y < b[1]; ++y)
-        for (int x = a[0]; x < b[0]; ++x)
-          data_[index(octomap::OcTreeKey(x, y, z))] = s;
-  }
+  const std::vector<LeafRef> parts = walkParts(tree);
+  // Leaves are disjoint: threads write disjoint voxels.
+#pragma omp parallel for schedule(dynamic, 4)
+  for (size_t p = 0; p < parts.size(); ++p)
+    walkLeaves(tree, parts[p], [&](const LeafRef& leaf) {
+      const int8_t s = tree.isNodeOccupied(leaf.node) ? kOccupied : kFree;
+      const int span = leaf.span(tree);
+      int a[3], b[3];
+      for (int d = 0; d < 3; ++d) {
+        a[d] = std::max(int(leaf.key[d]), int(min_key_[d]));
+        b[d] = std::min(int(leaf.key[d]) + span, int(min_key_[d]) + dims_[d]);
+      }
+      for (int z = a[2]; z < b[2]; ++z)
+        for (int y = a[1]; y < b[1]; ++y)
+          for (int x = a[0]; x < b[0]; ++x) data_[index(octomap::OcTreeKey(x, y, z))] = s;
+    });
   refreshClearance();
 }
 

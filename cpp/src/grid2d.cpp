@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <unordered_set>
 
+#include "ess/octree_walk.hpp"
+
 namespace ess {
 namespace {
 
@@ -73,19 +75,32 @@ Grid2D Grid2D::fromOcTree(const octomap::OcTree& tree, double z_min, double z_ma
     int x, y, size;
     bool occupied;
   };
-  std::vector<Leaf> band;
+  // The bounds of every leaf, and the leaves that reach into the band; parts in parallel.
+  const std::vector<LeafRef> parts = walkParts(tree);
+  std::vector<std::vector<Leaf>> bands(parts.size());
   int x_lo = INT_MAX, y_lo = INT_MAX, x_hi = INT_MIN, y_hi = INT_MIN;
-  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
-    // A pruned (coarser) leaf covers size^3 finest voxels from its lower-corner index key.
-    const octomap::OcTreeKey k = it.getIndexKey();
-    const int size = 1 << (depth - int(it.getDepth()));
-    x_lo = std::min(x_lo, int(k[0]));
-    y_lo = std::min(y_lo, int(k[1]));
-    x_hi = std::max(x_hi, int(k[0]) + size - 1);
-    y_hi = std::max(y_hi, int(k[1]) + size - 1);
-    if (int(k[2]) <= kz_hi && int(k[2]) + size - 1 >= kz_lo)
-      band.push_back({int(k[0]), int(k[1]), size, tree.isNodeOccupied(*it)});
+#pragma omp parallel
+  {
+    int lo[2] = {INT_MAX, INT_MAX}, hi[2] = {INT_MIN, INT_MIN};
+#pragma omp for schedule(dynamic, 4) nowait
+    for (size_t p = 0; p < parts.size(); ++p)
+      walkLeaves(tree, parts[p], [&](const LeafRef& leaf) {
+        // A pruned (coarser) leaf covers size^3 finest voxels from its lower-corner key.
+        const octomap::OcTreeKey& k = leaf.key;
+        const int size = leaf.span(tree);
+        for (int a = 0; a < 2; ++a)
+          lo[a] = std::min(lo[a], int(k[a])), hi[a] = std::max(hi[a], int(k[a]) + size - 1);
+        if (int(k[2]) <= kz_hi && int(k[2]) + size - 1 >= kz_lo)
+          bands[p].push_back({int(k[0]), int(k[1]), size, tree.isNodeOccupied(leaf.node)});
+      });
+#pragma omp critical
+    {
+      x_lo = std::min(x_lo, lo[0]), y_lo = std::min(y_lo, lo[1]);
+      x_hi = std::max(x_hi, hi[0]), y_hi = std::max(y_hi, hi[1]);
+    }
   }
+  std::vector<Leaf> band;
+  for (const auto& b : bands) band.insert(band.end(), b.begin(), b.end());
   if (x_lo > x_hi) return Grid2D(0, 0, res, 0.0, 0.0);
   Grid2D grid(x_hi - x_lo + 1, y_hi - y_lo + 1, res, (x_lo - center) * res,
               (y_lo - center) * res);

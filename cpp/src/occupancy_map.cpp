@@ -12,6 +12,8 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include "ess/octree_walk.hpp"
+
 namespace ess {
 namespace {
 
@@ -170,27 +172,33 @@ std::vector<int8_t> OccupancyMap::states(const PointsRef& points) const {
 
 Points OccupancyMap::centers(bool occupied) const {
   // Pruned nodes stand for 8^k finest voxels; expand them so counts compare voxel for voxel.
-  std::vector<Eigen::Vector3d> out;
-  const double res = tree_->getResolution();
-  const unsigned max_depth = tree_->getTreeDepth();
-  for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) {
-    if (tree_->isNodeOccupied(*it) != occupied) continue;
-    const int n = 1 << (max_depth - it.getDepth());
-    if (n == 1) {
-      const auto c = it.getCoordinate();
-      out.emplace_back(c.x(), c.y(), c.z());
-      continue;
-    }
-    const auto c = it.getCoordinate();
-    const double half = it.getSize() / 2.0;
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j)
-        for (int k = 0; k < n; ++k)
-          out.emplace_back(c.x() - half + (i + 0.5) * res, c.y() - half + (j + 0.5) * res,
-                           c.z() - half + (k + 0.5) * res);
-  }
-  Points result(out.size(), 3);
-  for (size_t i = 0; i < out.size(); ++i) result.row(i) = out[i];
+  // Parts of the tree in parallel, concatenated in order: OctoMap's leaf order.
+  const octomap::OcTree& tree = *tree_;
+  const double res = tree.getResolution();
+  const std::vector<LeafRef> parts = walkParts(tree);
+  std::vector<std::vector<Eigen::Vector3d>> found(parts.size());
+#pragma omp parallel for schedule(dynamic, 4)
+  for (size_t p = 0; p < parts.size(); ++p)
+    walkLeaves(tree, parts[p], [&](const LeafRef& leaf) {
+      if (tree.isNodeOccupied(leaf.node) != occupied) return;
+      const int n = leaf.span(tree);
+      if (n == 1) {  // OctoMap's float coordinate, as its iterator gives it
+        const octomap::point3d c = tree.keyToCoord(leaf.key);
+        found[p].emplace_back(c.x(), c.y(), c.z());
+        return;
+      }
+      const Eigen::Vector3d first(tree.keyToCoord(leaf.key[0]), tree.keyToCoord(leaf.key[1]),
+                                  tree.keyToCoord(leaf.key[2]));
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j)
+          for (int k = 0; k < n; ++k) found[p].push_back(first + Eigen::Vector3d(i, j, k) * res);
+    });
+  size_t total = 0;
+  for (const auto& f : found) total += f.size();
+  Points result(total, 3);
+  size_t row = 0;
+  for (const auto& f : found)
+    for (const auto& c : f) result.row(row++) = c;
   return result;
 }
 

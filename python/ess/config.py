@@ -68,6 +68,8 @@ class RobotConfig:
     inflation_radius_m: float | None = _rule(ge=0)  # None: derived, see inflation_m
     speed_m_s: float = _rule(gt=0)
     accel_m_s2: float = _rule(gt=0)
+    pose_noise_xy_m: float = _rule(ge=0)  # simulated localisation error (σ, per pose)
+    pose_noise_yaw_deg: float = _rule(ge=0)
 
     @property
     def inflation_m(self) -> float:

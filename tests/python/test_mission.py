@@ -90,11 +90,11 @@ def test_nan_points_are_dropped_and_an_empty_cloud_changes_nothing(hall, tmp_pat
         return points, origin
 
     monkeypatch.setattr(mission.lidar, "scan", with_nans)
-    mission.lidar_cloud(mission.robot.pose)
+    mission.lidar_cloud(mission.robot.pose, mission.robot.pose)
     assert mission.state.dropped_points > 100
     before = mission.state.dynamic.num_leaf_nodes()
     monkeypatch.setattr(mission.lidar, "scan", lambda *a, **k: (np.zeros((0, 3)), (1, 1, 1)))
-    mission.lidar_cloud(mission.robot.pose)
+    mission.lidar_cloud(mission.robot.pose, mission.robot.pose)
     assert mission.state.dynamic.num_leaf_nodes() == before
     mission.finish()
 
@@ -143,3 +143,33 @@ def test_plan_on_a_disturbed_twin_run_in_the_real_hall(hall, tmp_path):
     assert str(tmp_path / "prior") in plan  # planned on the prior ...
     events = read_journal(tmp_path / "m" / "journal.jsonl")
     assert sum(e["event"] == "scan" for e in events) >= 3  # ... scanned in the truth
+
+
+def test_clouds_go_into_the_model_where_the_robot_believes_it_is(hall, tmp_path):
+    world = World.load(hall)
+    centres = []
+    for name, offset in (("true", 0.0), ("off", 1.0)):
+        (tmp_path / name).mkdir()
+        mission = Mission(world, config(**{"nbs.operator_filter": False}), tmp_path / name,
+                          seed=0, progress=False)
+        pose = mission.robot.pose.copy()
+        mission.lidar_cloud(pose, pose + [offset, 0.0, 0.0])
+        centres.append(mission.dynamic_model().occupied_centers())
+        mission.finish()
+    # The same cloud, registered 1 m further along x: the model moves with the belief.
+    assert len(centres[0]) == pytest.approx(len(centres[1]), rel=0.02)
+    assert centres[1][:, 0].mean() - centres[0][:, 0].mean() == pytest.approx(1.0, abs=0.02)
+    assert centres[1][:, 1].mean() == pytest.approx(centres[0][:, 1].mean(), abs=0.02)
+
+
+def test_pose_noise_reaches_the_journal(hall, tmp_path):
+    overrides = {"planner.sps": 3, "nbs.max_sps": 3, "robot.pose_noise_xy_m": 0.05}
+    simulate(hall, tmp_path / "m", config(**overrides), None, seed=2, progress=False)
+    scans = [e for e in read_journal(tmp_path / "m" / "journal.jsonl") if e["event"] == "scan"]
+    error = [np.hypot(e["x_believed"] - e["x"], e["y_believed"] - e["y"]) for e in scans]
+    assert len(scans) == 3 and all(0 < d < 0.3 for d in error)
+    simulate(hall, tmp_path / "exact", config(**{**overrides, "robot.pose_noise_xy_m": 0.0}),
+             None, seed=2, progress=False)
+    scans = [e for e in read_journal(tmp_path / "exact" / "journal.jsonl")
+             if e["event"] == "scan"]
+    assert all((e["x_believed"], e["y_believed"]) == (e["x"], e["y"]) for e in scans)

@@ -21,7 +21,7 @@ from ess.fileio import atomic_path
 from ess.maps import OccupancyMap
 from ess.planning.nbs import NbsPlanner
 from ess.planning.nbs_core import approximate_static, approximate_static_batch, erase_along_rays
-from ess.sim import World
+from ess.sim import KEY_OFFSET, World, pack_keys
 from ess.sim.clouds import PlyAppender, downsample
 from ess.sim.journal import Journal
 from ess.sim.lidar import LidarModel
@@ -37,7 +37,7 @@ class MissionState:
 
     dynamic: OccupancyMap
     static: OccupancyMap
-    tls_voxels: np.ndarray  # (M, 3) centres of the voxels the TLS points fell in so far
+    tls_keys: np.ndarray  # sorted packed keys of the voxels the TLS points fell in so far
     dynamic_stale: bool = False  # clouds inserted lazily since the last update_inner()
     scans: int = 0
     clouds: int = 0
@@ -64,20 +64,22 @@ class Mission:
         self.rng = np.random.default_rng(seed)
         self.progress = progress
         res = world.resolution
-        self.state = MissionState(OccupancyMap(res), OccupancyMap(res), np.zeros((0, 3)))
+        self.state = MissionState(OccupancyMap(res), OccupancyMap(res), np.zeros(0, np.int64))
         self.lidar = LidarModel(config.lidar)
         self.tls = TlsModel(config.tls)
-        self.robot = Robot(world, config.robot, world.start_xy, rng=self.rng)
+        noise = (config.robot.pose_noise_xy_m, math.radians(config.robot.pose_noise_yaw_deg))
+        self.robot = Robot(world, config.robot, world.start_xy, pose_noise=noise, rng=self.rng)
         self.journal = Journal(self.out / "journal.jsonl")
         self.tls_ply = PlyAppender(self.out / "tls.ply")
         self.lidar_ply = PlyAppender(self.out / "lidar.ply")
         self.trajectory = [(0.0, *world.start_xy, 0.0)]
 
     # --- sensing -------------------------------------------------------------------------
-    def lidar_cloud(self, pose) -> None:
+    def lidar_cloud(self, pose, believed) -> None:
+        """One LiDAR cloud measured at the true pose, inserted where the robot believes it is."""
         nbs = self.config.nbs
-        x, y, yaw = pose[:3]
-        points, origin = self.lidar.scan(self.world, (x, y, yaw), self.rng)
+        yaw = believed[2]
+        points, origin = self.lidar.scan(self.world, pose[:3], self.rng, reported_pose=believed)
         finite = np.isfinite(points).all(axis=1)
         self.state.dropped_points += int((~finite).sum())
         points = points[finite]
@@ -98,30 +100,42 @@ class Mission:
     def drive(self, goal) -> bool:
         drive = self.robot.drive_to(goal, self.config.nbs.lidar_spacing_m,
                                     self.config.nbs.goal_timeout_s)
-        for pose in drive.lidar_poses:
-            self.lidar_cloud(pose)
+        for pose, believed in zip(drive.lidar_poses, drive.lidar_estimated):
+            self.lidar_cloud(pose, believed)
         self.trajectory += [(p[3], p[0], p[1], p[2]) for p in drive.poses]
         if not drive.reached:
             self.journal.write("unreachable", x=goal[0], y=goal[1], reason=drive.reason,
                                t=self.robot.t)
         return drive.reached
 
+    def believed_pose(self) -> np.ndarray:
+        """(x, y, yaw) where the robot believes it stands (its pose plus localisation error)."""
+        return self.robot.estimate(np.r_[self.robot.pose, self.robot.t][None])[0, :3]
+
     def scan(self, phase: str, gain: int) -> None:
         x, y = self.robot.xy
         z = self.world.floor_z + self.config.tls.height_m
+        # The TLS scans are registered to each other afterwards (targets, ICP: millimetres),
+        # so their points stay where they were measured; the models take the believed pose.
         points, _ = self.tls.scan(self.world, (x, y, z), self.rng)
         self.robot.wait(self.config.tls.scan_duration_s)
-        self.lidar_cloud(self.robot.pose)  # and a LiDAR cloud at every stop
+        believed = self.believed_pose()
+        self.lidar_cloud(self.robot.pose, believed)  # and a LiDAR cloud at every stop
         self.tls_ply.append(points)
         if len(points):  # the gathered TLS data, as the voxels its points fall in
-            res = self.world.resolution
-            voxels = np.vstack([self.state.tls_voxels, downsample(points, res)])
-            keys = np.unique(np.floor(voxels / res).astype(np.int64), axis=0)
-            self.state.tls_voxels = (keys + 0.5) * res
+            keys = pack_keys(self.world.keys(points))
+            self.state.tls_keys = np.union1d(self.state.tls_keys, keys)
         self.state.scans += 1
-        self.state.sps.append((x, y, z))
+        self.state.sps.append((float(believed[0]), float(believed[1]), z))
         self.journal.write("scan", index=self.state.scans, phase=phase, x=x, y=y, z=z,
-                           gain=gain, points=len(points), t=self.robot.t)
+                           gain=gain, points=len(points), x_believed=float(believed[0]),
+                           y_believed=float(believed[1]), t=self.robot.t)
+
+    def tls_voxels(self) -> np.ndarray:
+        """(M, 3) centres of the voxels the gathered TLS points fall in."""
+        k = self.state.tls_keys
+        keys = np.stack([k >> 32, (k >> 16) & 0xFFFF, k & 0xFFFF], axis=1) - KEY_OFFSET
+        return (keys + 0.5) * self.world.resolution
 
     def dynamic_model(self) -> OccupancyMap:
         """The dynamic model, its inner nodes brought up to date for reading."""
@@ -145,7 +159,7 @@ class Mission:
     def record_coverage(self, phase: str) -> None:
         truth = self.world.truth
         # The TLS data are points only (no free space): Eq. 3.8's S_M is their score.
-        tls = compare_points(self.state.tls_voxels, truth)
+        tls = compare_points(self.tls_voxels(), truth)
         static = compare(self.state.static, truth)
         x, y = self.robot.xy
         append_row(self.out / "coverage.csv",
@@ -157,7 +171,7 @@ class Mission:
         bar = tqdm(total=total_sps, desc="mission", unit="scan", disable=not self.progress)
         self.journal.write("start", x=self.world.start_xy[0], y=self.world.start_xy[1],
                            pk_sps=len(pk_sps), total_sps=total_sps, t=0.0)
-        self.lidar_cloud(self.robot.pose)
+        self.lidar_cloud(self.robot.pose, self.believed_pose())
         reason = self._pk(pk_sps, total_sps, bar) or self._nbs(total_sps, bar)
         self.journal.write("stop", reason=reason, scans=self.state.scans, t=self.robot.t,
                            dropped_points=self.state.dropped_points)
@@ -192,7 +206,8 @@ class Mission:
             if self.robot.t >= nbs.time_budget_s:
                 return f"time budget of {nbs.time_budget_s:.0f} s spent"
             t0 = time.perf_counter()
-            decision = planner.decide(self.dynamic_model(), self.state.static, self.robot.xy)
+            decision = planner.decide(self.dynamic_model(), self.state.static,
+                                      tuple(self.believed_pose()[:2]))
             self.journal.write("decision", action=decision.action, reason=decision.reason,
                                gain=decision.gain, candidates=len(decision.candidates),
                                compute_s=time.perf_counter() - t0, t=self.robot.t)
