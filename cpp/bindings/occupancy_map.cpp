@@ -37,9 +37,16 @@ void define_occupancy_map(py::module_& m) {
       .def("insert_point_cloud", &OccupancyMap::insertPointCloud, py::arg("points"),
            py::arg("origin"), py::arg("max_range") = -1.0, py::arg("lazy_eval") = false,
            py::call_guard<py::gil_scoped_release>())
-      .def("insert_point_cloud_parallel", &OccupancyMap::insertPointCloudParallel,
-           py::arg("points"), py::arg("origin"), py::arg("max_range") = -1.0,
-           py::arg("threads") = 0, py::call_guard<py::gil_scoped_release>())
+      .def(
+          "insert_point_cloud_parallel",
+          [](OccupancyMap& m, const ess::PointsRef& points, const Eigen::Vector3d& origin,
+             double max_range, int threads, bool erase) {
+            const ess::InsertStats s = m.insertPointCloudParallel(points, origin, max_range, threads, erase);
+            return std::make_pair(s.dropped, s.erased);
+          },
+          py::arg("points"), py::arg("origin"), py::arg("max_range") = -1.0,
+          py::arg("threads") = 0, py::arg("erase") = false,
+          py::call_guard<py::gil_scoped_release>())
       .def("update_inner", &OccupancyMap::updateInner, py::call_guard<py::gil_scoped_release>())
       .def("set_occupied", &OccupancyMap::setOccupied, py::arg("points"),
            py::call_guard<py::gil_scoped_release>())

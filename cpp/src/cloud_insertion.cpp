@@ -8,6 +8,9 @@
 //  3. Voxels that already exist are updated in parallel (leaf values only: the tree's
 //     structure does not change, so threads never touch the same memory); new voxels and
 //     voxels inside pruned nodes go through OctoMap's own updateNode, one by one.
+// With erase, the dynamic-object eraser (§3.4.3) rides along: occupied voxels the rays cross
+// (not those holding a point of this cloud) are set free, as eraseAlongRays followed by the
+// insertion would leave them, without walking the rays twice.
 // Mission clouds come every 0.5 m, so this runs hundreds of times per mission.
 #include <algorithm>
 #include <cmath>
@@ -179,14 +182,19 @@ class LeafFinder {
 };
 
 // One hit or miss for every key (sorted): existing leaves in parallel, the rest serially.
-void applyUpdates(octomap::OcTree& tree, const std::vector<uint64_t>& keys, bool hit,
-                  int threads) {
+// erase (misses only): an occupied voxel is set free at once (the dynamic-object eraser).
+// Returns how many voxels were erased.
+size_t applyUpdates(octomap::OcTree& tree, const std::vector<uint64_t>& keys, bool hit,
+                    bool erase, int threads) {
   const float update = hit ? tree.getProbHitLog() : tree.getProbMissLog();
   const float clamp_min = tree.getClampingThresMinLog();
   const float clamp_max = tree.getClampingThresMaxLog();
+  const float occupied = tree.getOccupancyThresLog();
+  erase = erase && !hit;
   const int64_t n = int64_t(keys.size());
   std::vector<std::vector<uint64_t>> deferred(threads);
-#pragma omp parallel num_threads(threads)
+  size_t erased = 0;
+#pragma omp parallel num_threads(threads) reduction(+ : erased)
   {
     LeafFinder finder(tree);
     std::vector<uint64_t>& later = deferred[threadId()];
@@ -197,14 +205,29 @@ void applyUpdates(octomap::OcTree& tree, const std::vector<uint64_t>& keys, bool
         later.push_back(keys[i]);
         continue;
       }
-      // OctoMap's early abort: a clamped voxel does not move further the same way.
       const float value = leaf->getLogOdds();
+      if (erase && value > occupied) {
+        leaf->setLogOdds(clamp_min);
+        ++erased;
+        continue;
+      }
+      // OctoMap's early abort: a clamped voxel does not move further the same way.
       if (hit ? value >= clamp_max : value <= clamp_min) continue;
       tree.updateNodeLogOdds(leaf, update);
     }
   }
   for (const auto& part : deferred)
-    for (const uint64_t k : part) tree.updateNode(unpack(k), hit, true);
+    for (const uint64_t p : part) {
+      const OcTreeKey k = unpack(p);
+      const OcTreeNode* node = erase ? tree.search(k) : nullptr;  // inside a pruned node?
+      if (node != nullptr && tree.isNodeOccupied(node)) {
+        tree.setNodeValue(k, clamp_min, true);
+        ++erased;
+      } else {
+        tree.updateNode(k, hit, true);
+      }
+    }
+  return erased;
 }
 
 // The box of keys a cloud's rays can touch: origin and (range-cut) end points, one voxel of
@@ -235,19 +258,19 @@ KeyBox cloudBox(const octomap::OcTree& tree, const octomap::point3d& o,
 
 }  // namespace
 
-size_t OccupancyMap::insertPointCloudParallel(const PointsRef& points,
-                                              const Eigen::Vector3d& origin, double max_range,
-                                              int threads) {
+InsertStats OccupancyMap::insertPointCloudParallel(const PointsRef& points,
+                                                   const Eigen::Vector3d& origin,
+                                                   double max_range, int threads, bool erase) {
   octomap::OcTree& tree = *tree_;
   const octomap::point3d o(float(origin.x()), float(origin.y()), float(origin.z()));
   const int n = threadCount(threads);
   RayEnds ends;
   ends.points.reserve(points.rows());
   ends.in_range.reserve(points.rows());
-  size_t dropped = 0;
+  InsertStats stats;
   for (Eigen::Index i = 0; i < points.rows(); ++i) {
     if (!points.row(i).allFinite()) {
-      ++dropped;
+      ++stats.dropped;
       continue;
     }
     octomap::point3d p(float(points(i, 0)), float(points(i, 1)), float(points(i, 2)));
@@ -274,9 +297,9 @@ size_t OccupancyMap::insertPointCloudParallel(const PointsRef& points,
     std::set_difference(all_free.begin(), all_free.end(), occupied.begin(), occupied.end(),
                         std::back_inserter(free));
   }
-  applyUpdates(tree, free, false, n);
-  applyUpdates(tree, occupied, true, n);
-  return dropped;
+  stats.erased = applyUpdates(tree, free, false, erase, n);
+  applyUpdates(tree, occupied, true, false, n);
+  return stats;
 }
 
 }  // namespace ess

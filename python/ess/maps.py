@@ -84,10 +84,14 @@ class OccupancyMap(_RayCasting):
         return self._raw.insert_point_cloud(as_points(points), np.asarray(origin, float),
                                             max_range, lazy)
 
-    def insert_point_cloud_parallel(self, points, origin, max_range: float = -1.0) -> int:
-        """insert_point_cloud(lazy=True) with the rays walked on all threads; same result."""
+    def insert_point_cloud_parallel(self, points, origin, max_range: float = -1.0,
+                                    erase: bool = False) -> tuple[int, int]:
+        """insert_point_cloud(lazy=True) on all threads; the same result, bit for bit.
+
+        erase: the dynamic-object eraser first (as nbs_core.erase_along_rays). Returns
+        (dropped non-finite points, erased voxels)."""
         return self._raw.insert_point_cloud_parallel(as_points(points), np.asarray(origin, float),
-                                                     max_range)
+                                                     max_range, 0, erase)
 
     def update_inner(self) -> None:
         self._raw.update_inner()

@@ -8,6 +8,7 @@
 #include <random>
 #include <tuple>
 
+#include "ess/nbs.hpp"
 #include "ess/occupancy_map.hpp"
 
 using ess::OccupancyMap;
@@ -67,7 +68,7 @@ TEST(CloudInsertion, EqualsOctomapOverManyCloudsAndThreadCounts) {
       Points cloud = roomCloud(rng, origin, 6000);
       cloud(c, 0) = std::numeric_limits<double>::quiet_NaN();
       EXPECT_EQ(reference.insertPointCloud(cloud, origin, 5.0, true), 1u);
-      EXPECT_EQ(parallel.insertPointCloudParallel(cloud, origin, 5.0, threads), 1u);
+      EXPECT_EQ(parallel.insertPointCloudParallel(cloud, origin, 5.0, threads).dropped, 1u);
       origin += Eigen::Vector3d(0.37, 0.11, 0.0);
     }
     expectSameLeaves(reference, parallel);
@@ -120,6 +121,48 @@ TEST(CloudInsertion, PointsBeyondMaxRangeOnlyFreeSpace) {
 
 TEST(CloudInsertion, EmptyCloudChangesNothing) {
   OccupancyMap map(0.1);
-  EXPECT_EQ(map.insertPointCloudParallel(Points(0, 3), Eigen::Vector3d::Zero(), 5.0, 2), 0u);
+  EXPECT_EQ(map.insertPointCloudParallel(Points(0, 3), Eigen::Vector3d::Zero(), 5.0, 2).dropped, 0u);
   EXPECT_EQ(map.numLeafNodes(), 0u);
+}
+
+namespace {
+
+// A wall at x = 6 seen from the origin, and (only in the first cloud) a solid block in front
+// of it: the block's voxels clamp to occupied and prune into coarser nodes.
+Points wallCloud(bool with_block) {
+  std::vector<Eigen::Vector3d> pts;
+  for (double y = -3.0; y <= 3.0; y += 0.05)
+    for (double z = -1.0; z <= 2.0; z += 0.05) pts.emplace_back(6.03, y, z);
+  if (with_block)
+    for (double x = 3.2 + 0.025; x < 4.0; x += 0.05)
+      for (double y = 0.0 + 0.025; y < 0.8; y += 0.05)
+        for (double z = 0.0 + 0.025; z < 0.8; z += 0.05) pts.emplace_back(x, y, z);
+  Points cloud(pts.size(), 3);
+  for (size_t i = 0; i < pts.size(); ++i) cloud.row(i) = pts[i].transpose();
+  return cloud;
+}
+
+}  // namespace
+
+TEST(CloudInsertion, EraseEqualsTheEraserThenOctomapsInsertion) {
+  const Eigen::Vector3d origin(0.05, 0.35, 0.45);
+  for (const bool prune : {false, true}) {
+    OccupancyMap reference(0.1), combined(0.1);
+    for (int c = 0; c < 8; ++c) {  // the block is seen often enough to clamp
+      reference.insertPointCloud(wallCloud(true), origin, 10.0, false);
+      combined.insertPointCloud(wallCloud(true), origin, 10.0, false);
+    }
+    if (prune) {
+      reference.tree().prune();
+      combined.tree().prune();
+    }
+    // The block has left: the next cloud sees the wall through where it stood.
+    const Points cloud = wallCloud(false);
+    const size_t erased = ess::eraseAlongRays(reference, origin, cloud, 10.0, 1);
+    reference.insertPointCloud(cloud, origin, 10.0, true);
+    const ess::InsertStats stats = combined.insertPointCloudParallel(cloud, origin, 10.0, 2, true);
+    EXPECT_EQ(stats.erased, erased);
+    EXPECT_GT(erased, 100u);  // most of the block's 512 voxels lie behind other rays' paths
+    expectSameLeaves(reference, combined);
+  }
 }

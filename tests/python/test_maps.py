@@ -92,7 +92,7 @@ def test_parallel_insertion_equals_octomaps():
     a, b = OccupancyMap(0.1), OccupancyMap(0.1)
     for _ in range(2):  # a second cloud updates what the first one made
         assert a.insert_point_cloud(cloud, origin, 8.0, lazy=True) == 400
-        assert b.insert_point_cloud_parallel(cloud, origin, 8.0) == 400
+        assert b.insert_point_cloud_parallel(cloud, origin, 8.0) == (400, 0)
         cloud = cloud + [0.5, 0.0, 0.0]
         origin = origin + [0.5, 0.0, 0.0]
     a.update_inner()
@@ -101,3 +101,24 @@ def test_parallel_insertion_equals_octomaps():
     assert ga.dims == gb.dims
     np.testing.assert_array_equal(ga.array(), gb.array())
     assert ga.count(OCCUPIED) > 1000 and ga.count(FREE) > 100000
+
+
+def test_insertion_with_the_eraser_frees_a_departed_object():
+    from ess.planning.nbs_core import erase_along_rays
+
+    ys, zs = np.meshgrid(np.arange(-2, 2, 0.05), np.arange(0, 2, 0.05))
+    wall = np.column_stack([np.full(ys.size, 5.02), ys.ravel(), zs.ravel()])
+    person = np.array([[2.55, 0.05, z] for z in np.arange(0.05, 1.8, 0.1)])
+    origin = np.array([0.05, 0.05, 1.05])
+    maps = [OccupancyMap(0.1), OccupancyMap(0.1)]
+    for m in maps:
+        m.insert_point_cloud(np.vstack([wall, person]), origin, 10.0)
+    assert (maps[0].states(person) == OCCUPIED).all()
+    # The person has walked off; this cloud sees the wall behind where they stood.
+    reference_erased = erase_along_rays(maps[0], origin, wall, 10.0)
+    maps[0].insert_point_cloud(wall, origin, 10.0)
+    dropped, erased = maps[1].insert_point_cloud_parallel(wall, origin, 10.0, erase=True)
+    maps[1].update_inner()
+    assert dropped == 0 and erased == reference_erased > 0
+    np.testing.assert_array_equal(maps[0].states(person), maps[1].states(person))
+    assert (maps[1].states(person) == FREE).sum() >= 10  # the rays through the person's voxels

@@ -11,6 +11,11 @@
 
 namespace ess {
 
+struct InsertStats {
+  size_t dropped = 0;  // non-finite points skipped
+  size_t erased = 0;   // occupied voxels set free by the eraser
+};
+
 class OccupancyMap {
  public:
   explicit OccupancyMap(double resolution);
@@ -31,10 +36,13 @@ class OccupancyMap {
   size_t insertPointCloud(const PointsRef& points, const Eigen::Vector3d& origin,
                           double max_range = -1.0, bool lazy_eval = false);
 
-  // The same update as insertPointCloud(lazy_eval = true), with the rays walked in parallel
+  // The same update as insertPointCloud(lazy_eval = true), with the work spread over threads
   // (cloud_insertion.cpp). Inner nodes are left stale: call updateInner() before reading.
-  size_t insertPointCloudParallel(const PointsRef& points, const Eigen::Vector3d& origin,
-                                  double max_range = -1.0, int threads = 0);
+  // erase: first set free the occupied voxels the rays cross (not those holding a point),
+  // as eraseAlongRays (nbs.hpp) would.
+  InsertStats insertPointCloudParallel(const PointsRef& points, const Eigen::Vector3d& origin,
+                                       double max_range = -1.0, int threads = 0,
+                                       bool erase = false);
   void updateInner() { tree_->updateInnerOccupancy(); }
 
   // Sets the voxels containing the points to a definite state (clamped log-odds).

@@ -20,7 +20,7 @@ from ess.evaluation.similarity import compare, compare_points
 from ess.fileio import atomic_path
 from ess.maps import OccupancyMap
 from ess.planning.nbs import NbsPlanner
-from ess.planning.nbs_core import approximate_static, approximate_static_batch, erase_along_rays
+from ess.planning.nbs_core import approximate_static, approximate_static_batch
 from ess.sim import KEY_OFFSET, World, pack_keys
 from ess.sim.clouds import PlyAppender, downsample
 from ess.sim.journal import Journal
@@ -42,6 +42,7 @@ class MissionState:
     scans: int = 0
     clouds: int = 0
     dropped_points: int = 0
+    erased_voxels: int = 0  # occupied voxels the dynamic-object eraser set free
     sps: list = field(default_factory=list)  # (x, y, z) of every scan so far
 
 
@@ -90,10 +91,11 @@ class Mission:
         if len(points) == 0:
             return  # an empty cloud changes nothing
         self.state.clouds += 1
-        if nbs.eraser_every and self.state.clouds % nbs.eraser_every == 0:
-            erase_along_rays(self.state.dynamic, origin, points, self.config.lidar.max_range_m)
-        self.state.dynamic.insert_point_cloud_parallel(points, origin,
-                                                       self.config.lidar.max_range_m)
+        # The dynamic-object eraser on every n-th cloud, in the same pass as the insertion.
+        erase = bool(nbs.eraser_every) and self.state.clouds % nbs.eraser_every == 0
+        _, erased = self.state.dynamic.insert_point_cloud_parallel(
+            points, origin, self.config.lidar.max_range_m, erase=erase)
+        self.state.erased_voxels += erased
         self.state.dynamic_stale = True
         self.lidar_ply.append(points)
 
@@ -174,7 +176,8 @@ class Mission:
         self.lidar_cloud(self.robot.pose, self.believed_pose())
         reason = self._pk(pk_sps, total_sps, bar) or self._nbs(total_sps, bar)
         self.journal.write("stop", reason=reason, scans=self.state.scans, t=self.robot.t,
-                           dropped_points=self.state.dropped_points)
+                           dropped_points=self.state.dropped_points,
+                           erased_voxels=self.state.erased_voxels)
         bar.close()
         return reason
 
