@@ -106,7 +106,8 @@ def _parser() -> argparse.ArgumentParser:
     project.add_argument("-o", "--output", type=Path, required=True, help="NAME.yaml")
     project.add_argument("--floor-z", type=float, help="floor height (default: detected)")
 
-    demo = sub.add_parser("demo", help="run the main job on the bundled sample hall")
+    demo = sub.add_parser("demo", help="build the bundled sample hall and run a whole mission "
+                                       "in it (15 PK + 25 NBS scans)")
     demo.add_argument("-o", "--output", type=Path, default=Path("demo"))
     return parser
 
@@ -272,11 +273,12 @@ def _cmd_map_project(args) -> None:
 
 
 def _cmd_demo(args) -> None:
-    """Builds the sample hall (cached) and plans its 15 PK scanning positions."""
+    """Builds the sample hall (cached), then runs a whole mission in it: 15 PK + 25 NBS SPs."""
     import hashlib
+    import shutil
 
     from ess.config import load_config
-    from ess.planning.report import summary_table
+    from ess.evaluation.coverage import read_rows
     from ess.resources import config_path
     from ess.world.build import build_world
 
@@ -291,10 +293,21 @@ def _cmd_demo(args) -> None:
         report = build_world(sample_hall, hall, density=DEMO_DENSITY, progress=True)
         stamp.write_text(key)
         _print_report(hall, report)
-    result = run_plan(hall, args.output / "plan", load_config(overrides={"planner.sps": 15}))
-    print(summary_table(result.plan))
-    print(f"look at: {hall / 'topview.png'} (the hall), {args.output / 'plan' / 'plan.png'} "
-          f"(the plan), {args.output / 'plan' / 'plan.yaml'}")
+    mission = args.output / "mission"
+    if mission.exists():  # the demo's own output of an earlier run
+        print(f"replacing the earlier demo mission in {mission}")
+        shutil.rmtree(mission)
+    config = load_config(overrides={"planner.sps": 15, "nbs.max_sps": 40})
+    reason = simulate(hall, mission, config, None, seed=0)
+    rows = read_rows(mission / "coverage.csv")
+    last = rows[-1]
+    print(f"mission stopped: {reason}")
+    print(f"  {last.scan} scans in {last.t_s / 3600:.1f} h of robot time; similarity of the "
+          f"TLS data S = {last.S_tls:.3f}, S_M = {last.SM_tls:.3f}; of the static model "
+          f"S = {last.S_static:.3f}")
+    print(f"look at: {mission / 'mission.png'} (where it went), {mission / 'coverage.png'} "
+          f"(similarity after each scan), {mission / 'plan' / 'plan.png'} (the PK plan), "
+          f"{mission / 'journal.jsonl'}")
 
 
 def _print_report(out: Path, report: dict) -> None:

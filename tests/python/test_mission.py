@@ -31,7 +31,8 @@ def test_mission_writes_the_mission_folder(hall, tmp_path):
     reason = simulate(hall, out, config(**{"planner.sps": 3, "nbs.max_sps": 5}), None, seed=1,
                       progress=False)
     for name in ("config.yaml", "journal.jsonl", "static.bt", "dynamic.bt", "tls.ply",
-                 "lidar.ply", "trajectory.csv", "coverage.csv", "coverage.png", "plan/plan.yaml"):
+                 "lidar.ply", "trajectory.csv", "coverage.csv", "coverage.png", "mission.png",
+                 "plan/plan.yaml"):
         assert (out / name).stat().st_size > 0, name
     events = read_journal(out / "journal.jsonl")
     scans = [e for e in events if e["event"] == "scan"]

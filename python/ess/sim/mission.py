@@ -23,8 +23,9 @@ from ess.planning.nbs import NbsPlanner
 from ess.planning.nbs_core import approximate_static, approximate_static_batch
 from ess.sim import KEY_OFFSET, World, pack_keys
 from ess.sim.clouds import PlyAppender, downsample
-from ess.sim.journal import Journal
+from ess.sim.journal import Journal, read_journal
 from ess.sim.lidar import LidarModel
+from ess.sim.mission_plot import plot_mission
 from ess.sim.robot import Robot
 from ess.sim.tls import TlsModel
 
@@ -243,6 +244,13 @@ class Mission:
         rows = read_rows(csv) if csv.is_file() else []
         plot_coverage(rows, self.out / "coverage.png", title=f"{self.world.name}: similarity")
         self.journal.close()
+        events = read_journal(self.out / "journal.jsonl")
+        scans = sum(e["event"] == "scan" for e in events)
+        final = f", TLS data S = {rows[-1].S_tls:.2f}" if rows else ""
+        plot_mission(self.world.grid, np.array(self.trajectory)[:, 1:3], events,
+                     self.world.start_xy, self.out / "mission.png",
+                     title=f"{self.world.name}: {scans} scans, {self.robot.odometer_m:.0f} m "
+                           f"driven, {self.robot.t / 60:.0f} min{final}")
 
 
 def run_mission(world: World, out_dir: Path, config: Config, pk_sps: list, total_sps: int,

@@ -1,0 +1,81 @@
+"""mission.png: what a mission did, drawn on the ground truth's 2D map -- the driven path,
+the PK and NBS scanning positions numbered in scan order, goals given up, and the start."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+from matplotlib import patheffects
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+
+from ess.fileio import atomic_path
+from ess.planning.grid2d import FREE, OCCUPIED, Grid2D
+
+PHASE_COLOURS = {"PK": "#1f5fbf", "NBS": "#e07b00"}  # the shades of coverage.png, darker
+PATH_COLOUR = "#ff00ff"  # magenta, as plan.png
+CELL_COLOURS = {"free": (255, 255, 255), "obstacle": (90, 90, 90), "unknown": (200, 200, 200)}
+DPI = 160
+WIDTH_IN = 10.0
+
+
+def _cells(grid: Grid2D) -> np.ndarray:
+    rgb = np.empty(grid.shape + (3,), np.uint8)
+    rgb[:] = CELL_COLOURS["unknown"]
+    rgb[grid.data == FREE] = CELL_COLOURS["free"]
+    rgb[grid.data == OCCUPIED] = CELL_COLOURS["obstacle"]
+    return rgb
+
+
+def plot_mission(grid: Grid2D, trajectory: np.ndarray, events: list[dict],
+                 start_xy, path: str | os.PathLike, title: str = "") -> Figure:
+    """Writes the picture to `path` (PNG, atomically); returns its Figure.
+
+    trajectory: (K, 2+) driven x, y; events: the journal's records (scan, unreachable)."""
+    h, w = grid.shape
+    res, (ox, oy) = grid.resolution, grid.origin
+    extent = (ox, ox + w * res, oy, oy + h * res)
+    height_in = float(np.clip(0.85 * WIDTH_IN * h / max(w, 1) + 1.6, 3.0, 16.0))
+    fig = Figure(figsize=(WIDTH_IN, height_in), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)  # no pyplot: no global state
+    ax = fig.add_subplot()
+    ax.imshow(_cells(grid), extent=extent, origin="lower", interpolation="nearest",
+              aspect="equal")
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    route = np.asarray(trajectory, float).reshape(len(trajectory), -1)
+    if len(route):
+        ax.plot(route[:, 0], route[:, 1], "-", color=PATH_COLOUR, lw=1.2, zorder=3)
+    outline = [patheffects.withStroke(linewidth=2.5, foreground="white")]
+    scans = [e for e in events if e.get("event") == "scan"]
+    for e in scans:
+        colour = PHASE_COLOURS.get(e["phase"], "black")
+        ax.plot(e["x"], e["y"], "o", ms=6, mfc=colour, mec="white", mew=1.0, zorder=4)
+        ax.annotate(str(e["index"]), (e["x"], e["y"]), xytext=(4, 4), textcoords="offset points",
+                    fontsize=7, fontweight="bold", color=colour, zorder=5, path_effects=outline)
+    lost = np.array([[e["x"], e["y"]] for e in events if e.get("event") == "unreachable"])
+    if len(lost):
+        ax.plot(lost[:, 0], lost[:, 1], "x", ms=8, mew=2.0, color="red", zorder=5)
+    ax.plot(*start_xy, "*", ms=15, mfc="gold", mec="black", mew=0.8, zorder=6)
+    phases = [p for p in PHASE_COLOURS if any(e["phase"] == p for e in scans)]
+    ax.set_title(title or f"mission: {len(scans)} scans", fontsize=11)
+    handles = [Patch(facecolor=np.array(c) / 255, edgecolor="0.3", label=name)
+               for name, c in CELL_COLOURS.items()]
+    handles += [Line2D([], [], color=PATH_COLOUR, lw=1.2, label="driven path")]
+    handles += [Line2D([], [], ls="", marker="o", mfc=PHASE_COLOURS[p], mec="white",
+                       label=f"{p} scan (order)") for p in phases]
+    if len(lost):
+        handles.append(Line2D([], [], ls="", marker="x", mew=2.0, color="red",
+                              label="goal given up"))
+    handles.append(Line2D([], [], ls="", marker="*", ms=12, mfc="gold", mec="black",
+                          label="start"))
+    fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 4),
+               fontsize=8, frameon=False)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=DPI, format="png")
+    return fig
