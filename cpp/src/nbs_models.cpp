@@ -162,20 +162,28 @@ void markRay(BlockMask::Level& m, const DenseGrid& g, const octomap::point3d& or
   }
 }
 
-// Sets free the marked voxels of block (base, L) that the tree does not know, creating one
-// leaf per fully marked unknown block -- a pruned node -- instead of 8^L finest voxels: one
-// TLS scan frees millions of voxels, far too many to write one at a time. Known leaves
-// (occupied or free, finest or pruned) are left as they are. Returns the voxels set.
+// Sets free the marked voxels of block (base, L), creating one leaf per fully marked unknown
+// block -- a pruned node -- instead of 8^L finest voxels: one TLS scan frees millions of
+// voxels, far too many to write one at a time. Free leaves stay as they are; an occupied
+// leaf the rays cross is set free (expanded first when only part of it is crossed). Returns
+// the voxels set free.
 size_t writeFree(octomap::OcTree& tree, octomap::OcTreeNode* node, octomap::OcTreeNode* parent,
                  unsigned child, const int base[3], int L, const BlockMask& mask, float value) {
   const uint8_t f = mask.flags(L, base);
-  if (!(f & 1) || (node && !tree.nodeHasChildren(node))) return 0;
+  if (!(f & 1)) return 0;
   if (!node) {
     node = tree.createNodeChild(parent, child);
     if (f & 2) {
       node->setLogOdds(value);
       return size_t(1) << (3 * L);
     }
+  } else if (!tree.nodeHasChildren(node)) {  // a known leaf
+    if (!tree.isNodeOccupied(node)) return 0;
+    if (f & 2) {
+      node->setLogOdds(value);
+      return size_t(1) << (3 * L);
+    }
+    tree.expandNode(node);
   }
   size_t n = 0;
   const int half = 1 << (L - 1);  // L > 0: a single voxel is either all marked or not at all
@@ -236,9 +244,10 @@ ApproxStats approximateStatic(OccupancyMap& static_map, const DenseGrid& dynamic
   for (size_t i = 0; i < visible.size(); ++i)
     markRay(m, dynamic_grid, origin, ko, toPoint(dynamic_occupied.row(visible[i])));
   mask.build();
-  // Only unknown voxels become free. An occupied one stays: it was measured by an earlier
-  // (approximated) scan or given by the prior, and a ray to a neighbour's centre crossing it
-  // at a grazing angle is no evidence against it (see above); a free one is free already.
+  // The voxels the rays cross become free (§3.4.3: "we assume the points would not be
+  // collected if any of them was occupied"), also those an earlier approximation made
+  // occupied: the dynamic model, which blocks the rays wherever it is occupied now, has since
+  // seen them free -- LiDAR noise or a person -- and the static model sheds them here.
   const int root_base[3] = {0, 0, 0};
   stats.newly_free = writeFree(tree, tree.getRoot(), nullptr, 0, root_base, 16, mask, free);
   tree.updateInnerOccupancy();

@@ -1,6 +1,8 @@
 // NBS core on hand-made scenes: gain of candidates, approximated static scan, eraser.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <vector>
 
@@ -136,7 +138,7 @@ TEST(NbsApproximateStatic, VisibleFaceOccupiedAirFreeBackUnknown) {
     for (int j = -30; j < 30; ++j) occ.push_back(vox(i, j, -1));
   const ess::Points centres = rows(occ);
   dynamic.setOccupied(centres);
-  stat.setOccupied(one(1.05, -0.05, 0.25));  // known to the static model only (e.g. the prior)
+  stat.setOccupied(one(1.05, -0.05, 0.25));  // occupied in the static model only (stale)
   const ess::DenseGrid g = ess::DenseGrid::fromMap(dynamic);
   const Eigen::Vector3d sp(0.03, -0.04, 0.27);
   const ess::ApproxStats s = ess::approximateStatic(stat, g, centres, sp, 0.6, 60.0, 30.0);
@@ -150,7 +152,7 @@ TEST(NbsApproximateStatic, VisibleFaceOccupiedAirFreeBackUnknown) {
     }
   EXPECT_EQ(stateAt(stat, 1.55, -0.05, 0.25), ess::kFree);      // air in front of the box
   EXPECT_EQ(stateAt(stat, 3.05, -0.05, 0.25), ess::kUnknown);   // behind it
-  EXPECT_EQ(stateAt(stat, 1.05, -0.05, 0.25), ess::kOccupied);  // never overwritten with free
+  EXPECT_EQ(stateAt(stat, 1.05, -0.05, 0.25), ess::kFree);  // the rays cross it: freed
   for (const int8_t st : stat.states(centres)) ASSERT_NE(st, ess::kFree);  // no surface carved
   // The same scan again adds nothing.
   const ess::ApproxStats again = ess::approximateStatic(stat, g, centres, sp, 0.6, 60.0, 30.0);
@@ -195,7 +197,7 @@ TEST(NbsApproximateStatic, BlockWritesMatchVoxelByVoxelReference) {
     g.computeRayKeys(o, octomap::point3d(centres(i, 0), centres(i, 1), centres(i, 2)), ray);
     for (const auto& k : ray) {
       const octomap::point3d c = g.keyToCoord(k);
-      if (g.state(k) != ess::kOccupied && stateAt(ref, c.x(), c.y(), c.z()) == ess::kUnknown)
+      if (g.state(k) != ess::kOccupied && stateAt(ref, c.x(), c.y(), c.z()) != ess::kFree)
         air.emplace_back(c.x(), c.y(), c.z());
     }
   }
@@ -209,7 +211,10 @@ TEST(NbsApproximateStatic, BlockWritesMatchVoxelByVoxelReference) {
     for (int j = -30; j < 30; ++j)
       for (int k = -3; k < 25; ++k) box.push_back(vox(i, j, k));
   EXPECT_EQ(stat.states(rows(box)), ref.states(rows(box)));
-  for (const int8_t st : stat.states(rows(known_occ))) EXPECT_EQ(st, ess::kOccupied);
+  // The stale occupied voxels in the rays' way are freed; none of the dynamic model's.
+  const auto known = stat.states(rows(known_occ));
+  EXPECT_GE(std::count(known.begin(), known.end(), int8_t(ess::kFree)), 2);
+  for (const int8_t st : stat.states(centres)) ASSERT_NE(st, ess::kFree);
 }
 
 TEST(NbsEraser, RemovesThePersonInFrontOfTheWallOnly) {
