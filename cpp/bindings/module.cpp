@@ -9,6 +9,7 @@ void define_grid2d(py::module_& m);
 void define_voxelize(py::module_& m);
 void define_visibility(py::module_& m);
 void define_nbs(py::module_& m);
+void define_surface_rays(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "ESS C++ core (OctoMap, PCL, Eigen)";
@@ -21,4 +22,5 @@ PYBIND11_MODULE(_core, m) {
   define_voxelize(m);
   define_visibility(m);
   define_nbs(m);
+  define_surface_rays(m);
 }

@@ -255,3 +255,71 @@ def test_ply_writer_appends_and_finalises_atomically(tmp_path):
         raise RuntimeError("crash")
     assert len(read_ply(path)[0]) == 1009  # the old cloud survives an aborted write
     assert not list(tmp_path.glob(".*partial"))
+
+
+# --- where rays meet the surface -----------------------------------------------------------
+def tilted_wall(rng) -> World:
+    """A wall x = 4 + 0.35 y (cutting through voxels at a slant), 6 m high, with its
+    voxels and a dense reference cloud on the plane."""
+    n = 400_000
+    y, z = rng.uniform(-3, 3, n), rng.uniform(0, 6, n)
+    pts = np.c_[4.0 + 0.35 * y, y, z]
+    m = OccupancyMap(RES)
+    m.set_occupied(pts)
+    return World.from_map(m, 0.0, (0.0, 0.0), reference=(pts.astype(np.float32),
+                                                         np.full(n, 3, np.int32)))
+
+
+def signed_distance(points) -> np.ndarray:
+    """To the tilted wall, negative on the sensor's side."""
+    return (points[:, 0] - 4.0 - 0.35 * points[:, 1]) / np.hypot(1.0, 0.35)
+
+
+def test_lidar_points_lie_on_the_surface_not_on_voxel_faces():
+    world = tilted_wall(np.random.default_rng(8))
+    lidar = LidarModel(CFG.lidar)
+    pts, origin = lidar.scan(world, (0.0, 0.0, 0.0))  # no noise
+    on_wall = np.abs(pts[:, 1]) < 2.5
+    d = signed_distance(pts[on_wall])
+    assert on_wall.sum() > 5000
+    assert np.percentile(np.abs(d), 95) < 0.005  # on the plane, to the fit's precision
+    # Where rays enter the voxels instead, the points sit up to a voxel in front of it.
+    centres = world.voxel_centres[world.voxel_index(pts[on_wall])]
+    dirs = (pts[on_wall] - origin) / np.linalg.norm(pts[on_wall] - origin, axis=1)[:, None]
+    from ess.sim.lidar import entry_ranges
+    entry = origin + dirs * entry_ranges(origin, dirs, centres, RES)[:, None]
+    assert signed_distance(entry).mean() < -0.02
+    # With noise the points scatter about the plane, not about the voxel faces.
+    noisy, _ = lidar.scan(world, (0.0, 0.0, 0.0), np.random.default_rng(9))
+    dn = signed_distance(noisy[np.abs(noisy[:, 1]) < 2.5])
+    assert abs(dn.mean()) < 0.003
+
+
+def test_surfels_need_enough_points_and_fall_back_to_the_entry_face():
+    from ess.sim.lidar import surface_hits
+    from ess.sim.surfels import MIN_POINTS, fit_surfels
+
+    few = np.array([[0.03, 0.05, 0.05], [0.07, 0.05, 0.05]])[: MIN_POINTS - 1]
+    plane = np.full((8, 3), [0.15, 1.05, 0.05])
+    plane[:, 1] += np.linspace(-0.04, 0.04, 8)  # a line in y ...
+    plane[:, 2] += np.tile([-0.03, 0.03], 4)  # ... and z: the plane x = 0.15
+    voxel = np.r_[np.zeros(len(few), int), np.ones(8, int)]  # voxel 2 holds no point
+    centroid, normal = fit_surfels(np.vstack([few, plane]), voxel, 3)
+    assert np.isnan(normal[0]).all() and np.isnan(centroid[2]).all()
+    np.testing.assert_allclose(centroid[0], few.mean(axis=0), atol=1e-12)
+    np.testing.assert_allclose(np.abs(normal[1]), [1.0, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(centroid[1], [0.15, 1.05, 0.05], atol=1e-9)
+    # The same voxels in a world: rays along +x from x = -1 end level with the few points'
+    # centroid, on the plane, and on the entry face of the voxel without points.
+    m = OccupancyMap(RES)
+    empty = np.array([[0.15, 2.05, 0.05]])
+    m.set_occupied(np.vstack([few, plane, empty]))
+    pts = np.vstack([few, plane]).astype(np.float32)
+    world = World.from_map(m, -5.0, (0.0, 0.0), reference=(pts, np.zeros(len(pts), np.int32)))
+    ranges = []
+    for y in (0.05, 1.05, 2.05):
+        hit, r, _ = surface_hits(world, np.array([-1.0, y, 0.05]), np.array([[1.0, 0.0, 0.0]]),
+                                 10.0)
+        assert hit.all()
+        ranges.append(r[0])
+    np.testing.assert_allclose(ranges, [1.05, 1.15, 1.1], atol=1e-4)

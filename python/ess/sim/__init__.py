@@ -16,6 +16,7 @@ from ess.errors import InputError
 from ess.maps import DenseGrid, OccupancyMap
 from ess.planning.grid2d import FREE, Grid2D
 from ess.sim.clouds import NO_OBJECT, PlyWriter, downsample
+from ess.sim.surfels import fit_surfels
 from ess.world.reference import read_ply
 
 KEY_OFFSET = 32768  # OctoMap key of coordinate 0 (depth 16)
@@ -170,6 +171,20 @@ class World:
     def reference_voxels(self) -> np.ndarray:
         """(N,) voxel index of each reference point (all occupied by construction)."""
         return self.voxel_index(self.reference_points)
+
+    @functools.cached_property
+    def surfels(self) -> tuple[np.ndarray, np.ndarray]:
+        """(V,3) centroid and unit normal of the reference points in each voxel of
+        voxel_centres (NaN where too few for a plane): where rays meet the surface."""
+        return fit_surfels(self.reference_points, self.reference_voxels, len(self.voxel_centres))
+
+    @functools.cached_property
+    def surfel_field(self):
+        """The surfels laid on the dense grid, for rays to the surface (ess.sim.lidar)."""
+        from ess import _core
+
+        centroid, normal = self.surfels
+        return _core._SurfelField(self.dense._raw, self.voxel_centres, centroid, normal)
 
     @functools.cached_property
     def voxel_object_ids(self) -> np.ndarray:

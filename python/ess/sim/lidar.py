@@ -3,8 +3,9 @@
 One scan = every ray of the angular grid (0.2° × 0.7°, elevations −45…+45°: 1800 × 129 rays),
 cast from the sensor in the truth's dense grid with the core's fast traversal. Unknown space
 is passed through (a built world's model.bt holds only its surfaces). A ray ends where it
-enters its first occupied voxel (the model's surface at its resolution, not the voxel centre,
-so ranges are unbiased on voxel-aligned surfaces), the measured range gets Gaussian noise of
+crosses the surface inside its first occupied voxel: the plane fitted to the reference points
+of that voxel (ess.sim.surfels), or, in a world without a reference cloud, where it enters
+the voxel (the model's surface at its resolution). The measured range gets Gaussian noise of
 the scanner's σ at that range (1.5 cm near … 5 cm at 50 m), and only measured ranges within
 [min_range, max_range] are returned, as the sensor reports nothing outside them.
 """
@@ -57,17 +58,49 @@ def range_sigma(config: ScannerConfig, r: np.ndarray) -> np.ndarray:
                      [config.range_noise_m, config.range_noise_far_m])
 
 
-def entry_ranges(origin: np.ndarray, directions: np.ndarray, centres: np.ndarray,
-                 resolution: float) -> np.ndarray:
-    """Distance along each unit ray to where it enters the voxel centred at centres[i]
-    (slab method; 0 when the origin is inside that voxel)."""
+def chord_ranges(origin: np.ndarray, directions: np.ndarray, centres: np.ndarray,
+                 resolution: float) -> tuple[np.ndarray, np.ndarray]:
+    """Distances along each unit ray to where it enters and leaves the voxel centred at
+    centres[i] (slab method; entry 0 when the origin is inside that voxel)."""
     o = np.asarray(origin, np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
         t1 = (centres - 0.5 * resolution - o) / directions
         t2 = (centres + 0.5 * resolution - o) / directions
-        near = np.fmin(t1, t2)  # fmin: an axis the ray runs parallel to (nan) does not count
-    near[directions == 0] = -np.inf
-    return np.maximum(near.max(axis=1), 0.0)
+        near, far = np.fmin(t1, t2), np.fmax(t1, t2)  # nan (parallel axis) does not count
+    parallel = directions == 0
+    near[parallel], far[parallel] = -np.inf, np.inf
+    return np.maximum(near.max(axis=1), 0.0), far.min(axis=1)
+
+
+def entry_ranges(origin: np.ndarray, directions: np.ndarray, centres: np.ndarray,
+                 resolution: float) -> np.ndarray:
+    """Distance along each unit ray to where it enters the voxel centred at centres[i]."""
+    return chord_ranges(origin, directions, centres, resolution)[0]
+
+
+CONTINUE_TIMES = 3  # a ray may pass this many voxels that the surface only clips
+
+
+def surface_hits(world: World, origin: np.ndarray, directions: np.ndarray, max_range: float,
+                 threads: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rays cast in the truth to the surface: (hit mask, range of each hit ray, centre of the
+    voxel it ended in), for the rays that hit.
+
+    Without a reference cloud a ray ends where it enters its first occupied voxel. With one,
+    it ends on the voxel's surfel plane (ess.sim.surfels); when that plane lies beyond the
+    voxel along the ray -- the surface only clips the voxel's corner -- the ray goes on to
+    the next occupied voxel (up to CONTINUE_TIMES of them).
+    """
+    o = np.asarray(origin, np.float64)
+    if world.has_reference:
+        hit, ranges, end = world.surfel_field.cast_rays(o, directions, max_range,
+                                                        CONTINUE_TIMES, threads)
+        return hit, ranges[hit], end[hit]
+    hit, end = world.dense.cast_rays(o, directions, max_range, ignore_unknown=True,
+                                     threads=threads)
+    hit = np.asarray(hit, bool)
+    end = np.asarray(end)[hit]
+    return hit, chord_ranges(o, directions[hit], end, world.resolution)[0], end
 
 
 def measure(origin: np.ndarray, directions: np.ndarray, ranges: np.ndarray,
@@ -119,12 +152,9 @@ class LidarModel:
         and origin are then where it would register them, as a mapping stack would."""
         origin = self.origin(world, pose)
         dirs = np.ascontiguousarray(_rotate(self.directions, pose[2]))
-        hit, end = world.dense.cast_rays(origin, dirs, self.config.max_range_m,
-                                         ignore_unknown=True, threads=self.threads)
-        hit = np.asarray(hit, bool)
-        dirs, end = dirs[hit], np.asarray(end)[hit]
-        ranges = entry_ranges(origin, dirs, end, world.resolution)
-        points, _ = measure(origin, dirs, ranges, self.config, rng)
+        hit, ranges, _ = surface_hits(world, origin, dirs, self.config.max_range_m,
+                                      self.threads)
+        points, _ = measure(origin, dirs[hit], ranges, self.config, rng)
         if reported_pose is not None:
             believed = self.origin(world, reported_pose)
             points = reframe(points, origin, pose[2], believed, reported_pose[2])

@@ -34,7 +34,7 @@ import numpy as np
 from ess.config import ScannerConfig
 from ess.planning.visibility import tls_visibility
 from ess.sim.clouds import NO_OBJECT
-from ess.sim.lidar import azimuths, directions, elevations, entry_ranges, measure
+from ess.sim.lidar import azimuths, directions, elevations, measure, surface_hits
 
 if TYPE_CHECKING:
     from ess.sim import World
@@ -114,12 +114,9 @@ class TlsModel:
         pts, ids = [], []
         for a in range(0, len(self._el), rows):  # a chunk of elevation rows at a time
             dirs = directions(self._az, self._el[a:a + rows])
-            hit, end = world.dense.cast_rays(o, dirs, self.config.max_range_m,
-                                             ignore_unknown=True, threads=self.threads)
-            hit = np.asarray(hit, bool)
-            dirs, end = dirs[hit], np.asarray(end)[hit]
-            p, kept = measure(o, dirs, entry_ranges(o, dirs, end, world.resolution),
-                              self.config, rng)
+            hit, ranges, end = surface_hits(world, o, dirs, self.config.max_range_m,
+                                            self.threads)
+            p, kept = measure(o, dirs[hit], ranges, self.config, rng)
             pts.append(p)
             if has_ids:
                 vox = world.voxel_index(end[kept])
