@@ -40,6 +40,7 @@ demo: install
 bench: install
 	$(PY) benchmarks/bench_raycast.py --json build/bench_raycast.json
 	$(PY) benchmarks/bench_pk.py --json build/bench_pk.json
+	$(PY) benchmarks/bench_nbs.py --json build/bench_nbs.json
 
 clean:
 	rm -rf build $(VENV) demo

@@ -147,6 +147,6 @@ def plot_coverage(rows: list[CoverageRow], path_png: str | os.PathLike, title: s
     ax.set_ylabel("Similarity score")
     ax.set_title(title or "Similarity score after each scan")
     ax.grid(True, alpha=0.3)
-    ax.legend(handles=handles, loc="lower right", fontsize="small", framealpha=0.9)
+    ax.legend(handles=handles, loc="best", fontsize="small", framealpha=0.9)
     with atomic_path(path_png) as tmp:
         fig.savefig(tmp, format="png")
