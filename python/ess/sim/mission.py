@@ -177,6 +177,7 @@ class Mission:
         self.lidar_cloud(self.robot.pose, self.believed_pose())
         reason = self._pk(pk_sps, total_sps, bar) or self._nbs(total_sps, bar)
         self.journal.write("stop", reason=reason, scans=self.state.scans, t=self.robot.t,
+                           clouds=self.state.clouds, driven_m=self.robot.odometer_m,
                            dropped_points=self.state.dropped_points,
                            erased_voxels=self.state.erased_voxels)
         bar.close()

@@ -40,6 +40,7 @@ def plot_mission(grid: Grid2D, trajectory: np.ndarray, events: list[dict],
     extent = (ox, ox + w * res, oy, oy + h * res)
     height_in = float(np.clip(0.85 * WIDTH_IN * h / max(w, 1) + 1.6, 3.0, 16.0))
     fig = Figure(figsize=(WIDTH_IN, height_in), dpi=DPI, layout="constrained")
+    fig.get_layout_engine().set(w_pad=0.1, h_pad=0.1)  # inches around everything: the title
     FigureCanvasAgg(fig)  # no pyplot: no global state
     ax = fig.add_subplot()
     ax.imshow(_cells(grid), extent=extent, origin="lower", interpolation="nearest",
