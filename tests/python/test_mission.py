@@ -1,6 +1,8 @@
-"""Whole missions in the simulator on a small generated hall: files, journal, faults."""
+"""Whole missions in the simulator on a small generated hall and a real Gazebo world: files,
+journal, faults."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -174,3 +176,29 @@ def test_pose_noise_reaches_the_journal(hall, tmp_path):
     scans = [e for e in read_journal(tmp_path / "exact" / "journal.jsonl")
              if e["event"] == "scan"]
     assert all((e["x_believed"], e["y_believed"]) == (e["x"], e["y"]) for e in scans)
+
+
+AWS_WORLD = (Path(__file__).resolve().parents[2] / ".." /
+             "shared/data/real/aws_small_warehouse/worlds/no_roof_small_warehouse.world")
+
+
+@pytest.mark.skipif(not AWS_WORLD.is_file(), reason=f"real data absent: {AWS_WORLD}")
+def test_mission_in_the_real_aws_gazebo_warehouse(tmp_path):
+    """A real Gazebo world (AWS small warehouse) imported and built, then scanned."""
+    from ess.world.build import build_world
+    from ess.world.sdf_import import import_sdf
+
+    layout = import_sdf(AWS_WORLD, tmp_path / "aws")
+    build_world(layout, tmp_path / "aws" / "world", density=100, progress=False)
+    out = tmp_path / "m"
+    reason = simulate(tmp_path / "aws" / "world", out,
+                      config(**{"planner.sps": 3, "nbs.max_sps": 5}), None, seed=0,
+                      progress=False)
+    events = read_journal(out / "journal.jsonl")
+    scans = [e for e in events if e["event"] == "scan"]
+    assert reason == "reached 5 scanning positions" and len(scans) == 5
+    assert not [e for e in events if e["event"] == "unreachable"]
+    rows = (out / "coverage.csv").read_text().splitlines()[1:]
+    s_tls = [float(r.split(",")[5]) for r in rows]
+    assert s_tls == sorted(s_tls) and s_tls[-1] > 0.2  # every scan adds, the warehouse shows
+    assert (out / "mission.png").stat().st_size > 0
