@@ -75,6 +75,12 @@ class Mission:
         self.tls_ply = PlyAppender(self.out / "tls.ply")
         self.lidar_ply = PlyAppender(self.out / "lidar.ply")
         self.trajectory = [(0.0, *world.start_xy, 0.0)]
+        self._bar = None  # the progress bar while run() runs
+
+    def _doing(self, what: str) -> None:
+        """What the mission does now, shown beside the progress bar."""
+        if self._bar is not None:
+            self._bar.set_postfix_str(what, refresh=True)
 
     # --- sensing -------------------------------------------------------------------------
     def lidar_cloud(self, pose, believed) -> None:
@@ -101,6 +107,7 @@ class Mission:
         self.lidar_ply.append(points)
 
     def drive(self, goal) -> bool:
+        self._doing(f"driving to ({goal[0]:.1f}, {goal[1]:.1f})")
         drive = self.robot.drive_to(goal, self.config.nbs.lidar_spacing_m,
                                     self.config.nbs.goal_timeout_s)
         for pose, believed in zip(drive.lidar_poses, drive.lidar_estimated):
@@ -116,6 +123,7 @@ class Mission:
         return self.robot.estimate(np.r_[self.robot.pose, self.robot.t][None])[0, :3]
 
     def scan(self, phase: str, gain: int) -> None:
+        self._doing(f"{phase} scan {self.state.scans + 1}")
         x, y = self.robot.xy
         z = self.world.floor_z + self.config.tls.height_m
         # The TLS scans are registered to each other afterwards (targets, ICP: millimetres),
@@ -148,6 +156,7 @@ class Mission:
         return self.state.dynamic
 
     def update_static(self, positions) -> None:
+        self._doing("static model")
         dynamic = self.dynamic_model()
         t0 = time.perf_counter()
         if len(positions) == 1:
@@ -172,6 +181,7 @@ class Mission:
     # --- phases --------------------------------------------------------------------------
     def run(self, pk_sps: list[tuple[float, float]], total_sps: int) -> str:
         bar = tqdm(total=total_sps, desc="mission", unit="scan", disable=not self.progress)
+        self._bar = bar
         self.journal.write("start", x=self.world.start_xy[0], y=self.world.start_xy[1],
                            pk_sps=len(pk_sps), total_sps=total_sps, t=0.0)
         self.lidar_cloud(self.robot.pose, self.believed_pose())
@@ -181,6 +191,7 @@ class Mission:
                            dropped_points=self.state.dropped_points,
                            erased_voxels=self.state.erased_voxels)
         bar.close()
+        self._bar = None
         return reason
 
     def _pk(self, pk_sps, total_sps, bar) -> str | None:
@@ -210,6 +221,7 @@ class Mission:
                 return f"reached {total_sps} scanning positions"
             if self.robot.t >= nbs.time_budget_s:
                 return f"time budget of {nbs.time_budget_s:.0f} s spent"
+            self._doing("next SP")
             t0 = time.perf_counter()
             decision = planner.decide(self.dynamic_model(), self.state.static,
                                       tuple(self.believed_pose()[:2]))
