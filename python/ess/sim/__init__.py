@@ -103,7 +103,12 @@ class World:
 
     @property
     def name(self) -> str:
-        return self.folder.name if self.folder is not None else "world"
+        """The world folder's name; `ess world import-sdf` builds into DIR/world: then DIR's."""
+        if self.folder is None:
+            return "world"
+        if self.folder.name == "world" and (self.folder.parent / "layout.csv").is_file():
+            return self.folder.parent.name
+        return self.folder.name
 
     @functools.cached_property
     def truth(self):
