@@ -202,3 +202,4 @@ def test_mission_in_the_real_aws_gazebo_warehouse(tmp_path):
     s_tls = [float(r.split(",")[5]) for r in rows]
     assert s_tls == sorted(s_tls) and s_tls[-1] > 0.2  # every scan adds, the warehouse shows
     assert (out / "mission.png").stat().st_size > 0
+    assert World.load(tmp_path / "aws" / "world").name == "aws"  # the pictures' titles
