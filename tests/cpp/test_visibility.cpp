@@ -32,6 +32,13 @@ struct Scene {
   }
 };
 
+// The one SP of these tests: near the scene's origin, off the voxel centres.
+ess::Points scanningPosition() {
+  ess::Points sp(1, 3);
+  sp << 0.03, 0.02, 0.01;
+  return sp;
+}
+
 bool contains(const std::vector<int64_t>& v, int i) {
   return std::binary_search(v.begin(), v.end(), int64_t(i));
 }
@@ -41,8 +48,7 @@ bool contains(const std::vector<int64_t>& v, int i) {
 TEST(Visibility, OccluderHidesTheWallBehindIt) {
   Scene s;
   const ess::DenseGrid grid = ess::DenseGrid::fromMap(s.map);
-  ess::Points sp(1, 3);
-  sp << 0.03, 0.02, 0.01;
+  const ess::Points sp = scanningPosition();
   ess::VisibilityParams p;
   p.min_range = 0.6;
   p.nadir_exclusion_deg = 30.0;
@@ -67,8 +73,7 @@ TEST(Visibility, OccluderHidesTheWallBehindIt) {
 TEST(Visibility, ForwardRaysSeeASubsetOfTheReverseSet) {
   Scene s;
   const ess::DenseGrid grid = ess::DenseGrid::fromMap(s.map);
-  ess::Points sp(1, 3);
-  sp << 0.03, 0.02, 0.01;
+  const ess::Points sp = scanningPosition();
   ess::VisibilityParams p;
   const auto reverse = ess::visibleTargets(grid, sp, s.targets, p)[0];
   const ess::Points dirs = ess::sphereDirections(0.5, 0.5, 180.0);

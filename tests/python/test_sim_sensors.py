@@ -286,8 +286,8 @@ def test_lidar_points_lie_on_the_surface_not_on_voxel_faces():
     # Where rays enter the voxels instead, the points sit up to a voxel in front of it.
     centres = world.voxel_centres[world.voxel_index(pts[on_wall])]
     dirs = (pts[on_wall] - origin) / np.linalg.norm(pts[on_wall] - origin, axis=1)[:, None]
-    from ess.sim.lidar import entry_ranges
-    entry = origin + dirs * entry_ranges(origin, dirs, centres, RES)[:, None]
+    from ess.sim.lidar import chord_ranges
+    entry = origin + dirs * chord_ranges(origin, dirs, centres, RES)[0][:, None]
     assert signed_distance(entry).mean() < -0.02
     # With noise the points scatter about the plane, not about the voxel faces.
     noisy, _ = lidar.scan(world, (0.0, 0.0, 0.0), np.random.default_rng(9))

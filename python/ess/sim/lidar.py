@@ -72,12 +72,6 @@ def chord_ranges(origin: np.ndarray, directions: np.ndarray, centres: np.ndarray
     return np.maximum(near.max(axis=1), 0.0), far.min(axis=1)
 
 
-def entry_ranges(origin: np.ndarray, directions: np.ndarray, centres: np.ndarray,
-                 resolution: float) -> np.ndarray:
-    """Distance along each unit ray to where it enters the voxel centred at centres[i]."""
-    return chord_ranges(origin, directions, centres, resolution)[0]
-
-
 CONTINUE_TIMES = 3  # a ray may pass this many voxels that the surface only clips
 
 

@@ -45,6 +45,7 @@ class MissionState:
     dropped_points: int = 0
     erased_voxels: int = 0  # occupied voxels the dynamic-object eraser set free
     sps: list = field(default_factory=list)  # (x, y, z) of every scan so far
+    believed: np.ndarray | None = None  # (x, y, yaw) the robot believed at its last cloud
 
 
 def operator_mask(points: np.ndarray, origin, yaw: float, sector_deg: float,
@@ -86,6 +87,7 @@ class Mission:
     def lidar_cloud(self, pose, believed) -> None:
         """One LiDAR cloud measured at the true pose, inserted where the robot believes it is."""
         nbs = self.config.nbs
+        self.state.believed = np.asarray(believed, np.float64)[:3]
         yaw = believed[2]
         points, origin = self.lidar.scan(self.world, pose[:3], self.rng, reported_pose=believed)
         finite = np.isfinite(points).all(axis=1)
@@ -224,7 +226,7 @@ class Mission:
             self._doing("next SP")
             t0 = time.perf_counter()
             decision = planner.decide(self.dynamic_model(), self.state.static,
-                                      tuple(self.believed_pose()[:2]))
+                                      tuple(self.state.believed[:2]))
             self.journal.write("decision", action=decision.action, reason=decision.reason,
                                gain=decision.gain, candidates=len(decision.candidates),
                                compute_s=time.perf_counter() - t0, t=self.robot.t)
