@@ -45,6 +45,25 @@ def cell_colours(grid: Grid2D, seen: np.ndarray) -> np.ndarray:
     return rgb
 
 
+def map_figure(grid: Grid2D, rgb: np.ndarray) -> tuple[Figure, object]:
+    """A figure showing the (H, W, 3) picture of `grid` in world metres: (figure, axes)."""
+    h, w = grid.shape
+    res, (ox, oy) = grid.resolution, grid.origin
+    extent = (ox, ox + w * res, oy, oy + h * res)
+    # Axes ~85 % of the width; the height follows the map, plus room for title and legend.
+    height_in = float(np.clip(0.85 * WIDTH_IN * h / max(w, 1) + 1.6, 3.0, 16.0))
+    fig = Figure(figsize=(WIDTH_IN, height_in), dpi=DPI, layout="constrained")
+    fig.get_layout_engine().set(w_pad=0.1, h_pad=0.1)  # inches of margin around everything
+    FigureCanvasAgg(fig)  # no pyplot: no global state, safe in threads and workers
+    ax = fig.add_subplot()
+    ax.imshow(rgb, extent=extent, origin="lower", interpolation="nearest", aspect="equal")
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    return fig, ax
+
+
 def _start(plan: Plan) -> np.ndarray | None:
     """The robot's start: parameters['start'] if given, else where the driven path begins."""
     start = plan.parameters.get("start") if isinstance(plan.parameters, dict) else None
@@ -69,20 +88,7 @@ def plot_plan(plan: Plan, grid: Grid2D, seen: np.ndarray, path: str | Path,
     Pixel positions follow ``fig.axes[0].transData`` (no tight bounding box).
     """
     rgb = cell_colours(grid, seen)
-    h, w = grid.shape
-    res, (ox, oy) = grid.resolution, grid.origin
-    extent = (ox, ox + w * res, oy, oy + h * res)
-    # Axes ~85 % of the width; the height follows the map, plus room for title and legend.
-    height_in = float(np.clip(0.85 * WIDTH_IN * h / max(w, 1) + 1.6, 3.0, 16.0))
-    fig = Figure(figsize=(WIDTH_IN, height_in), dpi=DPI, layout="constrained")
-    fig.get_layout_engine().set(w_pad=0.1, h_pad=0.1)  # inches of margin around everything
-    FigureCanvasAgg(fig)  # no pyplot: no global state, safe in threads and workers
-    ax = fig.add_subplot()
-    ax.imshow(rgb, extent=extent, origin="lower", interpolation="nearest", aspect="equal")
-    ax.set_xlim(extent[0], extent[1])
-    ax.set_ylim(extent[2], extent[3])
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    fig, ax = map_figure(grid, rgb)
     ax.set_title(title if title is not None else _title(plan), fontsize=11)
 
     cand = np.asarray(plan.candidates_xy, dtype=float).reshape(-1, 2)

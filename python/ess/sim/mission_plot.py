@@ -7,19 +7,16 @@ import os
 
 import numpy as np
 from matplotlib import patheffects
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from ess.fileio import atomic_path
 from ess.planning.grid2d import FREE, OCCUPIED, Grid2D
+from ess.planning.plot import DPI, PATH_COLOUR, map_figure
 
 PHASE_COLOURS = {"PK": "#1f5fbf", "NBS": "#e07b00"}  # the shades of coverage.png, darker
-PATH_COLOUR = "#ff00ff"  # magenta, as plan.png
 CELL_COLOURS = {"free": (255, 255, 255), "obstacle": (90, 90, 90), "unknown": (200, 200, 200)}
-DPI = 160
-WIDTH_IN = 10.0
 
 
 def _cells(grid: Grid2D) -> np.ndarray:
@@ -35,20 +32,7 @@ def plot_mission(grid: Grid2D, trajectory: np.ndarray, events: list[dict],
     """Writes the picture to `path` (PNG, atomically); returns its Figure.
 
     trajectory: (K, 2+) driven x, y; events: the journal's records (scan, unreachable)."""
-    h, w = grid.shape
-    res, (ox, oy) = grid.resolution, grid.origin
-    extent = (ox, ox + w * res, oy, oy + h * res)
-    height_in = float(np.clip(0.85 * WIDTH_IN * h / max(w, 1) + 1.6, 3.0, 16.0))
-    fig = Figure(figsize=(WIDTH_IN, height_in), dpi=DPI, layout="constrained")
-    fig.get_layout_engine().set(w_pad=0.1, h_pad=0.1)  # inches around everything: the title
-    FigureCanvasAgg(fig)  # no pyplot: no global state
-    ax = fig.add_subplot()
-    ax.imshow(_cells(grid), extent=extent, origin="lower", interpolation="nearest",
-              aspect="equal")
-    ax.set_xlim(extent[0], extent[1])
-    ax.set_ylim(extent[2], extent[3])
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    fig, ax = map_figure(grid, _cells(grid))
     route = np.asarray(trajectory, float).reshape(len(trajectory), -1)
     if len(route):
         ax.plot(route[:, 0], route[:, 1], "-", color=PATH_COLOUR, lw=1.2, zorder=3)
