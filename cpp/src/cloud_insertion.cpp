@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "ess/keys.hpp"
 #include "ess/occupancy_map.hpp"
 #include "ess/parallel.hpp"
 
@@ -29,15 +30,6 @@ using octomap::OcTreeNode;
 // Beyond this many voxels in the cloud's box (per thread, one bit each: 128 MiB) the keys
 // are collected in vectors and sorted instead.
 constexpr uint64_t kMaxBoxVoxels = uint64_t(1) << 30;
-
-uint64_t pack(const OcTreeKey& k) {
-  return (uint64_t(k[0]) << 32) | (uint64_t(k[1]) << 16) | uint64_t(k[2]);
-}
-
-OcTreeKey unpack(uint64_t p) {
-  return OcTreeKey(octomap::key_type(p >> 32), octomap::key_type((p >> 16) & 0xFFFF),
-                   octomap::key_type(p & 0xFFFF));
-}
 
 // The keys of a box of voxels as bit positions, z fastest (the order of packed keys).
 struct KeyBox {
@@ -74,8 +66,8 @@ struct BitSink {
 
 struct VectorSink {
   std::vector<uint64_t> free_keys, occupied_keys;
-  void freeKey(const OcTreeKey& k) { free_keys.push_back(pack(k)); }
-  void occupiedKey(const OcTreeKey& k) { occupied_keys.push_back(pack(k)); }
+  void freeKey(const OcTreeKey& k) { free_keys.push_back(packKey(k)); }
+  void occupiedKey(const OcTreeKey& k) { occupied_keys.push_back(packKey(k)); }
 };
 
 // Ray ends as OctoMap takes them: float points; a point beyond max range frees space up to
@@ -200,7 +192,7 @@ size_t applyUpdates(octomap::OcTree& tree, const std::vector<uint64_t>& keys, bo
     std::vector<uint64_t>& later = deferred[threadId()];
 #pragma omp for schedule(static)
     for (int64_t i = 0; i < n; ++i) {
-      OcTreeNode* leaf = finder.find(unpack(keys[i]));
+      OcTreeNode* leaf = finder.find(unpackKey(keys[i]));
       if (leaf == nullptr) {
         later.push_back(keys[i]);
         continue;
@@ -218,7 +210,7 @@ size_t applyUpdates(octomap::OcTree& tree, const std::vector<uint64_t>& keys, bo
   }
   for (const auto& part : deferred)
     for (const uint64_t p : part) {
-      const OcTreeKey k = unpack(p);
+      const OcTreeKey k = unpackKey(p);
       const OcTreeNode* node = erase ? tree.search(k) : nullptr;  // inside a pruned node?
       if (node != nullptr && tree.isNodeOccupied(node)) {
         tree.setNodeValue(k, clamp_min, true);

@@ -14,7 +14,7 @@ namespace ess {
 
 DenseGrid::DenseGrid(double resolution, const octomap::OcTreeKey& min_key,
                      const std::array<int, 3>& dims)
-    : resolution_(resolution), resolution_factor_(1.0 / resolution), min_key_(min_key), dims_(dims) {
+    : keys_(resolution), min_key_(min_key), dims_(dims) {
   for (int d = 0; d < 3; ++d)
     // Keys 0 and 65535 stay outside, so a ray inside the grid can never overflow the key range.
     if (dims[d] < 0 || (dims[d] > 0 && (min_key[d] < 1 || int(min_key[d]) + dims[d] > 65535)))
@@ -69,7 +69,9 @@ DenseGrid DenseGrid::fromMap(const OccupancyMap& map, int padding) {
 #pragma omp critical
     for (int d = 0; d < 3; ++d) lo[d] = std::min(lo[d], my_lo[d]), hi[d] = std::max(hi[d], my_hi[d]);
   }
-  if (hi[0] < 0) return DenseGrid(tree.getResolution(), octomap::OcTreeKey(32768, 32768, 32768), {0, 0, 0});
+  if (hi[0] < 0)
+    return DenseGrid(tree.getResolution(), octomap::OcTreeKey(kKeyCenter, kKeyCenter, kKeyCenter),
+                     {0, 0, 0});
   octomap::OcTreeKey min_key;
   std::array<int, 3> dims;
   for (int d = 0; d < 3; ++d) {
@@ -84,7 +86,7 @@ DenseGrid DenseGrid::fromMap(const OccupancyMap& map, int padding) {
 
 void DenseGrid::update(const OccupancyMap& map) {
   const octomap::OcTree& tree = map.tree();
-  if (std::abs(tree.getResolution() - resolution_) > 1e-12)
+  if (std::abs(tree.getResolution() - resolution()) > 1e-12)
     throw std::invalid_argument("DenseGrid::update: map resolution differs from the grid's");
   std::fill(data_.begin(), data_.end(), int8_t(kUnknown));
   const std::vector<LeafRef> parts = walkParts(tree);
@@ -107,15 +109,6 @@ void DenseGrid::update(const OccupancyMap& map) {
 }
 
 size_t DenseGrid::count(int8_t state) const { return std::count(data_.begin(), data_.end(), state); }
-
-bool DenseGrid::coordToKeyChecked(const octomap::point3d& p, octomap::OcTreeKey& key) const {
-  for (unsigned i = 0; i < 3; ++i) {
-    const int scaled = int(std::floor(resolution_factor_ * p(i))) + int(kTreeMaxVal);
-    if (scaled < 0 || unsigned(scaled) >= 2 * kTreeMaxVal) return false;
-    key[i] = octomap::key_type(scaled);
-  }
-  return true;
-}
 
 void DenseGrid::set(const octomap::OcTreeKey& key, int8_t state) {
   if (!inside(key)) throw std::out_of_range("DenseGrid::set: key outside the grid");

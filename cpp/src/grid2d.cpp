@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <unordered_set>
 
+#include "ess/keys.hpp"
 #include "ess/octree_walk.hpp"
 
 namespace ess {
@@ -64,13 +65,12 @@ Grid2D::Grid2D(int width, int height, double resolution, double origin_x, double
 }
 
 Grid2D Grid2D::fromOcTree(const octomap::OcTree& tree, double z_min, double z_max) {
-  const double res = tree.getResolution();
-  const int depth = int(tree.getTreeDepth());
-  const int center = 1 << (depth - 1);  // OcTree's tree_max_val (key of coordinate 0)
-  // Keys of the layers whose centres (k - center + 0.5) res lie in [z_min, z_max]; the 1e-9
-  // keeps a centre sitting exactly on a bound inside despite rounding.
-  const int kz_lo = int(std::ceil(z_min / res - 0.5 - 1e-9)) + center;
-  const int kz_hi = int(std::floor(z_max / res - 0.5 + 1e-9)) + center;
+  const KeySpace keys(tree.getResolution());
+  const double res = keys.resolution();
+  // Keys of the layers whose centres (k - kKeyCenter + 0.5) res lie in [z_min, z_max]; the
+  // 1e-9 (voxel) keeps a centre sitting exactly on a bound inside despite rounding.
+  const int kz_lo = int(std::ceil(keys.toUnits(z_min) - 0.5 - 1e-9)) + kKeyCenter;
+  const int kz_hi = int(std::floor(keys.toUnits(z_max) - 0.5 + 1e-9)) + kKeyCenter;
   struct Leaf {
     int x, y, size;
     bool occupied;
@@ -102,8 +102,9 @@ Grid2D Grid2D::fromOcTree(const octomap::OcTree& tree, double z_min, double z_ma
   std::vector<Leaf> band;
   for (const auto& b : bands) band.insert(band.end(), b.begin(), b.end());
   if (x_lo > x_hi) return Grid2D(0, 0, res, 0.0, 0.0);
-  Grid2D grid(x_hi - x_lo + 1, y_hi - y_lo + 1, res, (x_lo - center) * res,
-              (y_lo - center) * res);
+  // Origin: the lower corner of key column (x_lo, y_lo).
+  Grid2D grid(x_hi - x_lo + 1, y_hi - y_lo + 1, res, (x_lo - kKeyCenter) * res,
+              (y_lo - kKeyCenter) * res);
   for (const Leaf& leaf : band) {
     const uint8_t value = leaf.occupied ? kOccupiedCell : kFreeCell;
     for (int y = leaf.y - y_lo; y < leaf.y - y_lo + leaf.size; ++y) {

@@ -1,15 +1,14 @@
 // Model updates of §3.4.3: the approximated static scan and the dynamic-object eraser.
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <stdexcept>
 #include <unordered_set>
 
 #include "ess/nbs.hpp"
 #include "ess/occupancy_map.hpp"
-#include "ess/visibility.hpp"
-
 #include "ess/parallel.hpp"
+#include "ess/ray_walker.hpp"
+#include "ess/visibility.hpp"
 
 namespace ess {
 namespace {
@@ -114,10 +113,10 @@ struct BlockMask {
   }
 };
 
-// OctoMap's computeRayKeys walk (its arithmetic, as in ray_traversal.cpp) from the origin to
-// `end`, fused with the marking: every voxel before end's that is not blocked. Safe from
-// several threads (every writer stores the same value). The walk stays between its ends' keys,
-// inside the box; should a float tie at the end take it out, it stops there.
+// OctoMap's computeRayKeys walk (ray_walker.hpp) from the origin to `end`, fused with the
+// marking: every voxel before end's that is not blocked. Safe from several threads (every
+// writer stores the same value). The walk stays between its ends' keys, inside the box;
+// should a float tie at the end take it out, it stops there.
 void markRay(BlockMask::Level& m, const DenseGrid& g, const octomap::point3d& origin,
              const octomap::OcTreeKey& ko, const octomap::point3d& end) {
   octomap::OcTreeKey ke;
@@ -135,29 +134,14 @@ void markRay(BlockMask::Level& m, const DenseGrid& g, const octomap::point3d& or
   octomap::point3d direction = (end - origin);
   const float length = float(direction.norm());
   direction /= length;
-  int step[3];
-  double t_max[3], t_delta[3];
-  for (unsigned i = 0; i < 3; ++i) {
-    step[i] = direction(i) > 0.0 ? 1 : (direction(i) < 0.0 ? -1 : 0);
-    if (step[i] != 0) {
-      double border = g.keyToCoord(ko[i]);
-      border += float(step[i] * g.resolution() * 0.5);
-      t_max[i] = (border - origin(i)) / direction(i);
-      t_delta[i] = g.resolution() / std::fabs(direction(i));
-    } else {
-      t_max[i] = t_delta[i] = std::numeric_limits<double>::max();
-    }
-  }
+  RayWalker w = RayWalker::start<HalfVoxel::kFloat>(g.keys(), origin, direction, ko);
   while (true) {
-    const int d =
-        t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2) : (t_max[1] < t_max[2] ? 1 : 2);
-    k[d] += step[d];
-    t_max[d] += t_delta[d];
-    idx += step[d] * stride[d];
-    if ((k[0] == e[0] && k[1] == e[1] && k[2] == e[2]) ||
-        std::min(std::min(t_max[0], t_max[1]), t_max[2]) > length ||
-        unsigned(k[d]) >= unsigned(m.n[d]))
-      return;
+    const bool out = w.advance([&](auto D, double) {
+      k[D] += w.step[D];
+      idx += w.step[D] * stride[D];
+      return unsigned(k[D]) >= unsigned(m.n[D]);
+    });
+    if ((k[0] == e[0] && k[1] == e[1] && k[2] == e[2]) || w.tNext() > length || out) return;
     mark();
   }
 }

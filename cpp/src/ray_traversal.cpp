@@ -1,27 +1,15 @@
-// Amanatides–Woo traversal over a DenseGrid. The arithmetic (float points, double tMax,
-// the tie rule in the minimum search) is copied from OctoMap 1.9 castRay / computeRayKeys so
-// that both visit the same voxels; only the per-step tree search becomes an array lookup.
-#include "ess/parallel.hpp"
-
+// Amanatides–Woo traversal over a DenseGrid. The walk is OctoMap 1.9's castRay /
+// computeRayKeys (ray_walker.hpp), so that both visit the same voxels; only the per-step tree
+// search becomes an array lookup, and castRay jumps across space known to be clear.
 #include <cmath>
-#include <limits>
 
 #include "ess/dense_grid.hpp"
 #include "ess/occupancy_map.hpp"
+#include "ess/parallel.hpp"
+#include "ess/ray_walker.hpp"
 
 namespace ess {
 namespace {
-
-struct Stepper {
-  int step[3];
-  double t_max[3];
-  double t_delta[3];
-
-  unsigned nextDim() const {
-    if (t_max[0] < t_max[1]) return t_max[0] < t_max[2] ? 0 : 2;
-    return t_max[1] < t_max[2] ? 1 : 2;
-  }
-};
 
 // True when, in dimension d, the key is outside the grid and moving further away: the ray can
 // never come back into the grid (it moves monotonically along every axis).
@@ -53,34 +41,20 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
 
   const octomap::point3d direction = direction_in.normalized();
   const bool max_range_set = max_range > 0.0;
-  Stepper s;
-  for (unsigned i = 0; i < 3; ++i) {
-    s.step[i] = direction(i) > 0.0 ? 1 : (direction(i) < 0.0 ? -1 : 0);
-    if (s.step[i] != 0) {
-      double border = keyToCoord(key[i]);
-      border += double(s.step[i] * resolution_ * 0.5);
-      s.t_max[i] = (border - origin(i)) / direction(i);
-      s.t_delta[i] = resolution_ / std::fabs(direction(i));
-    } else {
-      s.t_max[i] = std::numeric_limits<double>::max();
-      s.t_delta[i] = std::numeric_limits<double>::max();
-    }
-  }
-  if (s.step[0] == 0 && s.step[1] == 0 && s.step[2] == 0) return false;
+  RayWalker w = RayWalker::start<HalfVoxel::kDouble>(keys_, origin, direction, key);
+  if (!w.moves()) return false;
   const double max_range_sq = max_range * max_range;
+  const double res = keys_.resolution();
 
-  // State of the walk, in arrays indexed by constants only, which the compiler keeps in
-  // registers.
-  double t[3] = {s.t_max[0], s.t_max[1], s.t_max[2]};
-  const double* dt = s.t_delta;
-  const int* st = s.step;
+  // State of the walk, in arrays indexed by constants only (the walker's callbacks get the
+  // axis as a constant), which the compiler keeps in registers.
   int k[3] = {key[0], key[1], key[2]};
   const float o[3] = {origin(0), origin(1), origin(2)};
   const double dir[3] = {direction(0), direction(1), direction(2)};
   auto exactDistSq = [&]() {
     double dist_sq = 0.0;  // float terms summed in double, in OctoMap's order
     for (int j = 0; j < 3; ++j) {
-      const float c = float(keyToCoord(octomap::key_type(k[j])));
+      const float c = float(keys_.keyToCoord(octomap::key_type(k[j])));
       dist_sq += (c - o[j]) * (c - o[j]);
     }
     return dist_sq;
@@ -88,7 +62,7 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
   // A voxel entered at ray length t has its centre within t + (√3/2)·res of the origin, so
   // OctoMap's exact (float) range test is needed only within 2·res of max range, and no jump
   // may land beyond that.
-  const double exact_from = max_range_set ? max_range - 2.0 * resolution_ : 1e300;
+  const double exact_from = max_range_set ? max_range - 2.0 * res : 1e300;
   auto finish = [&](bool hit) {
     key = octomap::OcTreeKey(k[0], k[1], k[2]);
     end = keyToCoord(key);
@@ -100,7 +74,7 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
                                            : clearance_stopping_.data();
   // Ray length per voxel along the fastest-moving axis: a jump of (c - 1) voxels.
   const double jump_unit =
-      resolution_ / std::max(std::max(std::fabs(dir[0]), std::fabs(dir[1])), std::fabs(dir[2]));
+      res / std::max(std::max(std::fabs(dir[0]), std::fabs(dir[1])), std::fabs(dir[2]));
   const std::ptrdiff_t stride[3] = {1, dims_[0], std::ptrdiff_t(dims_[0]) * dims_[1]};
   double t_enter = 0.0;  // ray length where the walk entered the current voxel
 
@@ -119,12 +93,9 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
           // the ray's point there, in the voxel that holds it.
           for (int j = 0; j < 3; ++j) {
             const double p = double(o[j]) + t_jump * dir[j];
-            k[j] = int(std::floor(resolution_factor_ * p)) + int(kTreeMaxVal);
+            k[j] = keys_.coordToKeyUnchecked(p);
             r[j] = k[j] - min_key_[j];
-            if (st[j] != 0) {
-              const double border = keyToCoord(octomap::key_type(k[j])) + st[j] * resolution_ * 0.5;
-              t[j] = t_jump + (border - p) / dir[j];
-            }
+            w.restartAxis(keys_, j, k[j], p, dir[j], t_jump);
             left |= unsigned(r[j]) >= unsigned(dims_[j]);
           }
           t_enter = t_jump;
@@ -132,21 +103,13 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
           continue;  // the landing voxel is clear too
         }
         // One step: OctoMap's minimum search, ties included; D is a constant in each branch.
-#define ESS_STEP(D)                               \
-  {                                               \
-    k[D] += st[D];                                \
-    r[D] += st[D];                                \
-    t_enter = t[D];                               \
-    t[D] += dt[D];                                \
-    idx += st[D] * stride[D];                     \
-    left = unsigned(r[D]) >= unsigned(dims_[D]);  \
-  }
-        if (t[0] < t[1]) {
-          if (t[0] < t[2]) ESS_STEP(0) else ESS_STEP(2)
-        } else {
-          if (t[1] < t[2]) ESS_STEP(1) else ESS_STEP(2)
-        }
-#undef ESS_STEP
+        w.advance([&](auto D, double t) {
+          k[D] += w.step[D];
+          r[D] += w.step[D];
+          t_enter = t;
+          idx += w.step[D] * stride[D];
+          left = unsigned(r[D]) >= unsigned(dims_[D]);
+        });
         if (t_enter > exact_from && exactDistSq() > max_range_sq) return finish(false);
         if (left) break;
         const int8_t state = data_[idx];
@@ -154,23 +117,23 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
         if (state == kUnknown && !ignore_unknown) return finish(false);
       }
       // Just left the grid: outside all is unknown, and a ray never re-enters a box it left.
-      if (!ignore_unknown || leavingForGood(*this, octomap::OcTreeKey(k[0], k[1], k[2]), st))
+      if (!ignore_unknown || leavingForGood(*this, octomap::OcTreeKey(k[0], k[1], k[2]), w.step))
         return finish(false);
       continue;
     }
     // Outside the grid (only with ignore_unknown, before entering it): OctoMap's full step,
     // overflow and exact range tests included.
-    s.t_max[0] = t[0], s.t_max[1] = t[1], s.t_max[2] = t[2];
-    const unsigned d = s.nextDim();
-    if ((st[d] < 0 && k[d] == 0) || (st[d] > 0 && k[d] == int(2 * kTreeMaxVal - 1)))
-      return finish(false);
-    k[d] += st[d];
-    t_enter = t[d];
-    t[d] += dt[d];
+    const bool overflow = w.advance([&](auto D, double t) {
+      if ((w.step[D] < 0 && k[D] == 0) || (w.step[D] > 0 && k[D] == kKeyMax)) return true;
+      k[D] += w.step[D];
+      t_enter = t;
+      return false;
+    });
+    if (overflow) return finish(false);
     if (max_range_set && exactDistSq() > max_range_sq) return finish(false);
     const octomap::OcTreeKey now(k[0], k[1], k[2]);
     if (!inside(now)) {
-      if (leavingForGood(*this, now, st)) return finish(false);
+      if (leavingForGood(*this, now, w.step)) return finish(false);
     } else if (state(now) == kOccupied) {
       return finish(true);  // entered the grid right at an obstacle
     }
@@ -188,27 +151,12 @@ bool DenseGrid::computeRayKeys(const octomap::point3d& origin, const octomap::po
   octomap::point3d direction = (end - origin);
   const float length = float(direction.norm());
   direction /= length;
-  Stepper s;
+  RayWalker w = RayWalker::start<HalfVoxel::kFloat>(keys_, origin, direction, key_origin);
   octomap::OcTreeKey key = key_origin;
-  for (unsigned i = 0; i < 3; ++i) {
-    s.step[i] = direction(i) > 0.0 ? 1 : (direction(i) < 0.0 ? -1 : 0);
-    if (s.step[i] != 0) {
-      double border = keyToCoord(key[i]);
-      border += float(s.step[i] * resolution_ * 0.5);  // OctoMap rounds this half-step to float
-      s.t_max[i] = (border - origin(i)) / direction(i);
-      s.t_delta[i] = resolution_ / std::fabs(direction(i));
-    } else {
-      s.t_max[i] = std::numeric_limits<double>::max();
-      s.t_delta[i] = std::numeric_limits<double>::max();
-    }
-  }
   while (true) {
-    const unsigned dim = s.nextDim();
-    key[dim] += s.step[dim];
-    s.t_max[dim] += s.t_delta[dim];
+    w.advance([&](auto D, double) { key[D] += w.step[D]; });
     if (key == key_end) break;
-    const double dist_from_origin = std::min(std::min(s.t_max[0], s.t_max[1]), s.t_max[2]);
-    if (dist_from_origin > length) break;
+    if (w.tNext() > length) break;
     ray.addKey(key);
   }
   return true;

@@ -9,12 +9,13 @@
 #include <string>
 #include <vector>
 
+#include "ess/keys.hpp"
+
 namespace ess {
 namespace {
 
 using Vec3 = Eigen::Vector3d;
 constexpr double kShift = 1e-9;  // boxes are [k - kShift, k + 1 - kShift] (voxel units)
-constexpr int kMaxKey = 32768;   // OcTree's tree_max_val at depth 16
 
 // A triangle in voxel units, relative to an integer base so that the SAT arithmetic works
 // on small numbers.
@@ -47,9 +48,10 @@ bool overlaps(const Triangle& t, const Vec3& c) {
   return true;
 }
 
+// Voxel (x, y, z) above the base in voxel units: key = floor(units) + kKeyCenter (keys.hpp).
 uint64_t pack(const Eigen::Vector3i& base, int x, int y, int z) {
-  return (uint64_t(base[0] + x + kMaxKey) << 32) | (uint64_t(base[1] + y + kMaxKey) << 16) |
-         uint64_t(base[2] + z + kMaxKey);
+  return packKey(octomap::OcTreeKey(base[0] + x + kKeyCenter, base[1] + y + kKeyCenter,
+                                    base[2] + z + kKeyCenter));
 }
 
 void voxelizeOne(const Vec3 (&q)[3], std::vector<uint64_t>& out) {
@@ -104,12 +106,13 @@ void voxelizeOne(const Vec3 (&q)[3], std::vector<uint64_t>& out) {
 Keys voxelizeTriangles(const PointsRef& vertices, const FacesRef& faces, double resolution) {
   if (!(resolution > 0.0)) throw std::invalid_argument("resolution must be > 0");
   const int64_t nv = vertices.rows();
-  // Voxel units exactly as coordToKey computes them: coordinate * (1 / resolution).
-  const double factor = 1.0 / resolution;
+  // Voxel units exactly as coordToKey computes them (keys.hpp); one voxel of margin at the top
+  // for the shifted boxes.
+  const KeySpace keys(resolution);
   for (int64_t i = 0; i < nv; ++i) {
     for (int a = 0; a < 3; ++a) {
-      const double s = vertices(i, a) * factor;
-      if (!std::isfinite(s) || s < -kMaxKey || s >= kMaxKey - 1)
+      const double s = keys.toUnits(vertices(i, a));
+      if (!std::isfinite(s) || s < -kKeyCenter || s >= kKeyCenter - 1)
         throw std::invalid_argument("vertex " + std::to_string(i) +
                                     " is not finite or outside OctoMap's key range");
     }
@@ -127,7 +130,8 @@ Keys voxelizeTriangles(const PointsRef& vertices, const FacesRef& faces, double 
 #pragma omp for schedule(dynamic, 256) nowait
     for (int64_t f = 0; f < faces.rows(); ++f) {
       Vec3 q[3];
-      for (int i = 0; i < 3; ++i) q[i] = vertices.row(faces(f, i)).transpose() * factor;
+      for (int i = 0; i < 3; ++i)
+        for (int a = 0; a < 3; ++a) q[i][a] = keys.toUnits(vertices(faces(f, i), a));
       voxelizeOne(q, local);
     }
     std::sort(local.begin(), local.end());  // each thread dedups its own share in parallel
@@ -142,13 +146,12 @@ Keys voxelizeTriangles(const PointsRef& vertices, const FacesRef& faces, double 
     merged.erase(std::unique(merged.begin(), merged.end()), merged.end());
     all.swap(merged);
   }
-  Keys keys(Eigen::Index(all.size()), 3);
+  Keys out(Eigen::Index(all.size()), 3);
   for (size_t i = 0; i < all.size(); ++i) {
-    keys(i, 0) = int32_t((all[i] >> 32) & 0xffff);
-    keys(i, 1) = int32_t((all[i] >> 16) & 0xffff);
-    keys(i, 2) = int32_t(all[i] & 0xffff);
+    const octomap::OcTreeKey k = unpackKey(all[i]);
+    out(i, 0) = k[0], out(i, 1) = k[1], out(i, 2) = k[2];
   }
-  return keys;
+  return out;
 }
 
 }  // namespace ess

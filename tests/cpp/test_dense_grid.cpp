@@ -8,6 +8,7 @@
 #include <string>
 
 #include "ess/dense_grid.hpp"
+#include "ess/keys.hpp"
 #include "ess/occupancy_map.hpp"
 
 using ess::DenseGrid;
@@ -21,13 +22,14 @@ namespace {
 double minTieGap(const octomap::point3d& origin, const octomap::point3d& dir, double res,
                  int steps) {
   const octomap::point3d d = dir.normalized();
+  const ess::KeySpace keys(res);
   double t_max[3], t_delta[3];
   for (int i = 0; i < 3; ++i) {
     if (d(i) == 0.0f) {
       t_max[i] = t_delta[i] = 1e300;
       continue;
     }
-    const double k = std::floor(origin(i) / res);
+    const double k = keys.coordToKeyUnchecked(origin(i)) - ess::kKeyCenter;
     const double border = (k + (d(i) > 0 ? 1.0 : 0.0)) * res;
     t_max[i] = (border - origin(i)) / d(i);
     t_delta[i] = res / std::fabs(d(i));

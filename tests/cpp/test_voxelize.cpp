@@ -8,6 +8,7 @@
 #include <set>
 #include <tuple>
 
+#include "ess/keys.hpp"
 #include "ess/voxelize.hpp"
 
 using ess::Faces;
@@ -53,7 +54,7 @@ TEST(Voxelize, UnitCubeSurface) {
   const Keys k = ess::voxelizeTriangles(v, f, 0.25);
   EXPECT_EQ(k.rows(), 98);
   for (int i = 0; i < k.rows(); ++i) {
-    const Eigen::Array3i r = k.row(i).transpose().array() - 32768;
+    const Eigen::Array3i r = k.row(i).transpose().array() - ess::kKeyCenter;
     EXPECT_TRUE((r >= 0).all() && (r <= 4).all());
     EXPECT_TRUE((r == 0).any() || (r == 4).any());
   }
@@ -62,7 +63,7 @@ TEST(Voxelize, UnitCubeSurface) {
   box({-1.1, 0.1, 0.1}, {-0.1, 1.1, 1.1}, v, f);  // negative keys: layers -5 .. -1
   const Keys neg = ess::voxelizeTriangles(v, f, 0.25);
   EXPECT_EQ(neg.rows(), 98);
-  EXPECT_EQ(neg.col(0).minCoeff(), 32768 - 5);
+  EXPECT_EQ(neg.col(0).minCoeff(), ess::kKeyCenter - 5);
 }
 
 TEST(Voxelize, TriangleOnVoxelFaceGoesAbove) {
@@ -86,9 +87,11 @@ TEST(Voxelize, LargeTiltedTriangleConnectedAndNearPlane) {
   ASSERT_GT(k.rows(), 1000);
   const Eigen::Vector3d n = (b - a).cross(c - a).normalized();
   const std::set<Key> set = keySet(k);
+  const ess::KeySpace keys(res);
   for (int i = 0; i < k.rows(); ++i) {
-    const Eigen::Vector3d centre =
-        (k.row(i).cast<double>().transpose().array() - 32768 + 0.5) * res;
+    const Eigen::Vector3d centre(keys.keyToCoord(octomap::key_type(k(i, 0))),
+                                 keys.keyToCoord(octomap::key_type(k(i, 1))),
+                                 keys.keyToCoord(octomap::key_type(k(i, 2))));
     EXPECT_LE(std::abs(n.dot(centre - a)), std::sqrt(3.0) / 2 * res + 1e-12);
   }
   // 26-connected: a flood fill from the first voxel reaches all of them.
@@ -127,7 +130,7 @@ TEST(Voxelize, HallFloorTwoTriangles) {
   const Keys k = ess::voxelizeTriangles(v, f, 0.1);
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_EQ(k.rows(), 500 * 340);
-  EXPECT_TRUE((k.col(2).array() == 32768).all());
+  EXPECT_TRUE((k.col(2).array() == ess::kKeyCenter).all());
   EXPECT_LT(s, 2.0);
 }
 

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "ess/keys.hpp"
 #include "ess/types.hpp"
 
 namespace ess {
@@ -25,21 +26,19 @@ class DenseGrid {
   // Re-reads the states of the map's voxels that fall inside this grid.
   void update(const OccupancyMap& map);
 
-  double resolution() const { return resolution_; }
+  double resolution() const { return keys_.resolution(); }
+  const KeySpace& keys() const { return keys_; }
   const octomap::OcTreeKey& minKey() const { return min_key_; }
   const std::array<int, 3>& dims() const { return dims_; }
   const std::vector<int8_t>& data() const { return data_; }
   size_t count(int8_t state) const;
 
-  // Key conversions exactly as OcTreeBaseImpl (finest depth, 16-bit keys).
-  bool coordToKeyChecked(const octomap::point3d& p, octomap::OcTreeKey& key) const;
-  double keyToCoord(octomap::key_type k) const {
-    return (double(int(k) - int(kTreeMaxVal)) + 0.5) * resolution_;
+  // Key conversions exactly as OcTreeBaseImpl (keys.hpp).
+  bool coordToKeyChecked(const octomap::point3d& p, octomap::OcTreeKey& key) const {
+    return keys_.coordToKeyChecked(p, key);
   }
-  octomap::point3d keyToCoord(const octomap::OcTreeKey& key) const {
-    return octomap::point3d(float(keyToCoord(key[0])), float(keyToCoord(key[1])),
-                            float(keyToCoord(key[2])));
-  }
+  double keyToCoord(octomap::key_type k) const { return keys_.keyToCoord(k); }
+  octomap::point3d keyToCoord(const octomap::OcTreeKey& key) const { return keys_.keyToCoord(key); }
 
   bool inside(const octomap::OcTreeKey& key) const {
     return int(key[0]) - min_key_[0] >= 0 && int(key[0]) - min_key_[0] < dims_[0] &&
@@ -81,8 +80,6 @@ class DenseGrid {
   void castRays(const PointsRef& origins, const PointsRef& directions, double max_range,
                 bool ignore_unknown, int threads, RayHits out) const;
 
-  static constexpr unsigned kTreeMaxVal = 32768;
-
  private:
   size_t linear(int rx, int ry, int rz) const {
     return size_t(rx) + size_t(dims_[0]) * (size_t(ry) + size_t(dims_[1]) * size_t(rz));
@@ -94,8 +91,7 @@ class DenseGrid {
                                size_t(dims_[1]) * size_t(int(key[2]) - min_key_[2]));
   }
 
-  double resolution_;
-  double resolution_factor_;
+  KeySpace keys_;
   octomap::OcTreeKey min_key_;
   std::array<int, 3> dims_;
   std::vector<int8_t> data_;

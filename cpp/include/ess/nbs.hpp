@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "ess/dense_grid.hpp"
+#include "ess/keys.hpp"  // packKey, unpackKey
 #include "ess/types.hpp"
 
 namespace ess {
@@ -51,14 +52,5 @@ ApproxStats approximateStatic(OccupancyMap& static_map, const DenseGrid& dynamic
 // point crosses nearer floor voxels). Returns how many were removed.
 size_t eraseAlongRays(OccupancyMap& dynamic_map, const Eigen::Vector3d& origin,
                       const PointsRef& points, double max_range, int threads = 0);
-
-// Voxel keys packed in one integer, the order used for sorting and de-duplication.
-inline uint64_t packKey(const octomap::OcTreeKey& k) {
-  return (uint64_t(k[0]) << 32) | (uint64_t(k[1]) << 16) | uint64_t(k[2]);
-}
-inline octomap::OcTreeKey unpackKey(uint64_t p) {
-  return octomap::OcTreeKey(octomap::key_type(p >> 32), octomap::key_type(p >> 16),
-                            octomap::key_type(p));
-}
 
 }  // namespace ess

@@ -10,9 +10,9 @@ using Faces = Eigen::Matrix<int64_t, Eigen::Dynamic, 3, Eigen::RowMajor>;
 using FacesRef = Eigen::Ref<const Faces>;
 
 // Unique keys (sorted by x, then y, then z) of the finest-depth OctoMap voxels that the
-// triangles intersect: key = floor(coord / resolution) + 32768, as OcTree::coordToKey with
-// the same resolution. Each candidate voxel of a triangle is confirmed by the exact
-// Akenine-Möller separating-axis triangle–box test.
+// triangles intersect: key = floor(coord * (1 / resolution)) + 32768, as OcTree::coordToKey
+// with the same resolution (keys.hpp). Each candidate voxel of a triangle is confirmed by the
+// exact Akenine-Möller separating-axis triangle–box test.
 //
 // Voxels are half-open like coordToKey's floor: a triangle lying exactly on a voxel face
 // (e.g. the plane z = k * resolution) belongs to the voxel above it (key k) only, never to
