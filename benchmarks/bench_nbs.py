@@ -1,19 +1,73 @@
 """A whole mission on the sample hall at 0.1 m (15 PK + 25 NBS SPs): the next-SP decision
-time, one static-model update, the mission's wall time and peak memory.
+time, one static-model update, the mission's wall time, peak memory and the final scores.
 
-    python benchmarks/bench_nbs.py [--json PATH] [--hall WORLD_DIR]
+    python benchmarks/bench_nbs.py [--json PATH] [--hall WORLD_DIR] [--baseline CHECKOUT]
+
+--baseline CHECKOUT: an older checkout of ESS with its own `make install` done (e.g.
+`git worktree add ../ess-before REV && make -C ../ess-before install`); its bench_nbs.py runs
+the same mission on the same hall right after this one, and the ratios are printed.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import resource
 import shutil
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 from common import DEFAULT_HALL, ROOT, ensure_sample_hall, write_json
+
+FIGURES = ("decision_median_s", "static_update_median_s", "mission_wall_s", "peak_rss_mb")
+
+
+def mission(hall: Path, out: Path, pk_sps: int, sps: int) -> dict:
+    from ess.config import load_config
+    from ess.evaluation.coverage import read_rows
+    from ess.journal import read_journal
+    from ess.sim.simulate import simulate
+
+    shutil.rmtree(out, ignore_errors=True)
+    config = load_config(overrides={"planner.sps": pk_sps, "nbs.max_sps": sps})
+    t0 = time.perf_counter()
+    reason = simulate(hall, out, config, None, seed=0, use_pk=pk_sps > 0, progress=False)
+    wall = time.perf_counter() - t0
+    events = read_journal(out / "journal.jsonl")
+    decisions = [e["compute_s"] for e in events if e["event"] == "decision"]
+    updates = [e["compute_s"] for e in events if e["event"] == "static_update"]
+    last = read_rows(out / "coverage.csv")[-1]
+    return {
+        "scans": sum(e["event"] == "scan" for e in events), "stop_reason": reason,
+        "decision_median_s": round(statistics.median(decisions), 3) if decisions else None,
+        "decision_max_s": round(max(decisions), 3) if decisions else None,
+        "static_update_median_s": round(statistics.median(updates), 3) if updates else None,
+        "mission_wall_s": round(wall, 1),
+        "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+        "S_tls": round(last.S_tls, 4), "SM_tls": round(last.SM_tls, 4),
+    }
+
+
+def baseline(checkout: Path, hall: Path, pk_sps: int, sps: int) -> dict:
+    """The same mission with the older checkout's own benchmark and package."""
+    python = checkout / ".venv" / "bin" / "python"
+    if not python.is_file():
+        sys.exit(f"bench_nbs: {python} missing: run `make install` in {checkout} first")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "baseline.json"
+        subprocess.run([str(python), str(checkout / "benchmarks" / "bench_nbs.py"), "--json",
+                        str(out), "--hall", str(hall), "--pk-sps", str(pk_sps), "--sps",
+                        str(sps)], check=True, cwd=checkout)
+        result = json.loads(out.read_text())["factory_hall"]
+    csv = checkout / "build" / "bench" / "mission" / "coverage.csv"
+    if "S_tls" not in result and csv.is_file():  # older benchmarks did not report them
+        row = csv.read_text().splitlines()[-1].split(",")
+        result["S_tls"], result["SM_tls"] = round(float(row[5]), 4), round(float(row[6]), 4)
+    return result
 
 
 def main() -> int:
@@ -22,36 +76,29 @@ def main() -> int:
     parser.add_argument("--hall", default=str(DEFAULT_HALL))
     parser.add_argument("--pk-sps", type=int, default=15)
     parser.add_argument("--sps", type=int, default=40)
+    parser.add_argument("--baseline", type=Path, metavar="CHECKOUT")
     args = parser.parse_args()
-    from pathlib import Path
 
-    from ess.cli import simulate
-    from ess.config import load_config
-    from ess.sim.journal import read_journal
-
-    hall = ensure_sample_hall(Path(args.hall))
-    out = ROOT / "build" / "bench" / "mission"
-    shutil.rmtree(out, ignore_errors=True)
-    config = load_config(overrides={"planner.sps": args.pk_sps, "nbs.max_sps": args.sps})
-    t0 = time.perf_counter()
-    reason = simulate(hall, out, config, None, seed=0, use_pk=args.pk_sps > 0, progress=False)
-    wall = time.perf_counter() - t0
-    events = read_journal(out / "journal.jsonl")
-    decisions = [e["compute_s"] for e in events if e["event"] == "decision"]
-    updates = [e["compute_s"] for e in events if e["event"] == "static_update"]
-    scans = sum(e["event"] == "scan" for e in events)
-    result = {
-        "scans": scans, "stop_reason": reason,
-        "decision_median_s": round(statistics.median(decisions), 3) if decisions else None,
-        "decision_max_s": round(max(decisions), 3) if decisions else None,
-        "static_update_median_s": round(statistics.median(updates), 3) if updates else None,
-        "mission_wall_s": round(wall, 1),
-        "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
-    }
-    print(f"{scans} scans ({reason}): decision median {result['decision_median_s']} s, "
-          f"static update median {result['static_update_median_s']} s, mission "
-          f"{wall:.0f} s, peak {result['peak_rss_mb']:.0f} MB")
-    write_json(Path(args.json) if args.json else None, {"factory_hall": result})
+    hall = ensure_sample_hall(Path(args.hall)).resolve()
+    result = mission(hall, ROOT / "build" / "bench" / "mission", args.pk_sps, args.sps)
+    print(f"{result['scans']} scans ({result['stop_reason']}): decision median "
+          f"{result['decision_median_s']} s, static update median "
+          f"{result['static_update_median_s']} s, mission {result['mission_wall_s']:.0f} s, "
+          f"peak {result['peak_rss_mb']:.0f} MB, TLS S = {result['S_tls']:.3f}, "
+          f"S_M = {result['SM_tls']:.3f}")
+    report = {"factory_hall": result}
+    if args.baseline:
+        old = baseline(args.baseline.resolve(), hall, args.pk_sps, args.sps)
+        ratios = {k: round(result[k] / old[k], 3) for k in FIGURES if old.get(k)}
+        report["baseline"], report["ratio_new_over_baseline"] = old, ratios
+        print(f"baseline ({args.baseline}): " + ", ".join(f"{k} {old.get(k)}" for k in
+                                                         (*FIGURES, "S_tls", "SM_tls")))
+        print("new / baseline: " + ", ".join(f"{k} {v:.2f}" for k, v in ratios.items()))
+        for k in ("S_tls", "SM_tls"):
+            if k in old:
+                print(f"  {k}: {result[k]:.3f} now, {old[k]:.3f} before "
+                      f"(difference {result[k] - old[k]:+.3f})")
+    write_json(Path(args.json) if args.json else None, report)
     return 0
 
 

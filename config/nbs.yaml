@@ -21,4 +21,3 @@ operator_sector_deg: 60   # §3.4.3: a 60° sector behind the robot ...
 operator_distance_m: 2.0  # ... closer than 2 m
 eraser_every: 10          # §3.4.3: the dynamic-object eraser on every 10th cloud
 lidar_spacing_m: 0.5      # a LiDAR cloud every 0.5 m of driving (and at every stop)
-goal_timeout_s: 60        # a goal the hall blocks is given up after 60 s, as Nav2 would

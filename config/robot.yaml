@@ -12,3 +12,5 @@ accel_m_s2: 3.0          # §2.2.1: maximum acceleration 3 m/s²
 # built from the poses it believes, the sensors measure from the true ones. 0 = perfect.
 pose_noise_xy_m: 0.0     # the thesis measured ≈ 3 cm (§4.1)
 pose_noise_yaw_deg: 0.0  # degrees (σ of the heading)
+stuck_timeout_s: 10.0     # navigation: no progress this long = stuck (Nav2's progress
+                          #   checker: movement_time_allowance 10 s by default)

@@ -79,7 +79,7 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--start", type=float, nargs=2, metavar=("X", "Y"),
                       help="robot start in the map frame (default: the world's start)")
     plan.add_argument("--config", type=Path, help="YAML with planner/robot/tls/lidar sections")
-    plan.add_argument("--sps", type=int, help="scanning positions (per part)")
+    plan.add_argument("--pk-sps", type=int, help="PK scanning positions to plan (per part)")
     plan.add_argument("--first", choices=["start", "best"])
     plan.add_argument("--dims", type=int, choices=[2, 3])
     plan.add_argument("--parts", type=int, help="model division into K parts (§3.4.7)")
@@ -93,8 +93,11 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("-o", "--output", type=Path, required=True, help="mission folder (new)")
     sim.add_argument("--prior", type=Path, help="prior for the PK phase (default: the truth)")
     sim.add_argument("--pk-sps", type=int, help="PK scanning positions (0: no prior)")
-    sim.add_argument("--sps", type=int, help="all scanning positions of the mission")
+    sim.add_argument("--max-sps", type=int,
+                     help="scanning positions of the whole mission, PK ones included")
     sim.add_argument("--config", type=Path)
+    sim.add_argument("--joy-script", type=Path, metavar="FILE",
+                     help="timed game-pad events of a scripted operator (YAML, see README)")
     sim.add_argument("--seed", type=int, default=0)
 
     info = sub.add_parser("map", help="OctoMap files").add_subparsers(dest="map_command",
@@ -166,34 +169,10 @@ def _cmd_world_import_sdf(args) -> None:
 
 
 def _plan_overrides(args) -> dict:
-    names = {"sps": "sps", "first": "first", "dims": "dims", "parts": "parts", "seed": "seed",
+    names = {"pk_sps": "sps", "first": "first", "dims": "dims", "parts": "parts", "seed": "seed",
              "floor_z": "floor_z", "traversal": "traversal", "visibility": "visibility"}
     return {f"planner.{key}": getattr(args, attr) for attr, key in names.items()
             if getattr(args, attr) is not None}
-
-
-def run_plan(prior_path: Path, out: Path, config, start=None, progress: bool = True):
-    """Plans and writes plan.yaml, plan.csv, plan.png and config.yaml into `out`."""
-    from ess.config import save_config
-    from ess.fileio import output_folder
-    from ess.planning.pk import run_pk
-    from ess.planning.plot import plot_plan
-    from ess.planning.prior import load_prior
-    from ess.planning.report import write_plan
-
-    prior = load_prior(prior_path, floor_z=config.planner.floor_z,
-                       z_band=tuple(config.planner.z_band), start=start)
-    start_xy = tuple(start) if start is not None else prior.start_xy
-    if start_xy is None:
-        raise InputError("no start position: give --start X Y in the map frame",
-                         path=prior_path, field="--start")
-    result = run_pk(prior, config, start_xy, progress=progress)
-    with output_folder(out) as tmp:
-        write_plan(result.plan, tmp)
-        plot_plan(result.plan, result.grid, result.seen_cells, tmp / "plan.png",
-                  title=f"{prior_path.name}: {len(result.plan.scanning_positions)} SPs")
-        save_config(config, tmp / "config.yaml")
-    return result
 
 
 def _cmd_plan(args) -> None:
@@ -201,6 +180,8 @@ def _cmd_plan(args) -> None:
     from ess.planning.report import summary_table
 
     config = load_config(args.config, _plan_overrides(args))
+    from ess.planning.run_plan import run_plan
+
     result = run_plan(args.prior, args.output, config, start=args.start)
     params = result.plan.parameters
     print(f"prior {params['prior']} ({params['prior_kind']}, floor at z = "
@@ -213,28 +194,11 @@ def _cmd_plan(args) -> None:
           f"({result.timings_s['total']:.1f} s)")
 
 
-def simulate(truth: Path, out: Path, config, prior: Path | None, seed: int, use_pk: bool = True,
-             progress: bool = True) -> str:
-    """PK plan (config.planner.sps SPs) on the prior into out/plan unless not use_pk, then
-    the mission in the truth."""
-    from ess.sim import World
-    from ess.sim.mission import run_mission
-
-    if out.exists() and any(out.iterdir()):
-        raise InputError("mission folder exists and is not empty (choose a new one)", path=out)
-    world = World.load(truth)
-    pk = []
-    if use_pk:
-        result = run_plan(prior or truth, out / "plan", config, start=world.start_xy,
-                          progress=progress)
-        pk = [(sp.x, sp.y) for sp in result.plan.scanning_positions]
-    return run_mission(world, out, config, pk, config.nbs.max_sps, seed, progress)
-
-
 def _cmd_simulate(args) -> None:
     from ess.config import load_config
+    from ess.sim.simulate import simulate
 
-    overrides = {"nbs.max_sps": args.sps, "planner.seed": args.seed}
+    overrides = {"nbs.max_sps": args.max_sps, "planner.seed": args.seed}
     pk_sps = args.pk_sps
     if pk_sps is not None and pk_sps < 0:
         raise InputError(f"expected 0 or more, got {pk_sps}", field="--pk-sps")
@@ -242,7 +206,7 @@ def _cmd_simulate(args) -> None:
         overrides["planner.sps"] = pk_sps
     config = load_config(args.config, overrides)
     reason = simulate(args.truth, args.output, config, args.prior, args.seed,
-                      use_pk=pk_sps != 0)
+                      use_pk=pk_sps != 0, joy_script=args.joy_script)
     print(f"mission stopped: {reason}")
     print(f"mission folder: {args.output} (journal.jsonl, coverage.png, static.bt, tls.ply, ...)")
 
@@ -280,6 +244,7 @@ def _cmd_demo(args) -> None:
     from ess.config import load_config
     from ess.evaluation.coverage import read_rows
     from ess.resources import config_path
+    from ess.sim.simulate import simulate
     from ess.world.build import build_world
 
     sample_hall = config_path("worlds", "factory_hall.csv")

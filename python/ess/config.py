@@ -70,6 +70,7 @@ class RobotConfig:
     accel_m_s2: float = _rule(gt=0)
     pose_noise_xy_m: float = _rule(ge=0)  # simulated localisation error (σ, per pose)
     pose_noise_yaw_deg: float = _rule(ge=0)
+    stuck_timeout_s: float = _rule(gt=0)  # navigation: no progress this long = stuck
 
     @property
     def inflation_m(self) -> float:
@@ -131,7 +132,41 @@ class NbsConfig:
     operator_distance_m: float = _rule(ge=0)
     eraser_every: int = _rule(ge=0)  # every n-th cloud; 0 = never
     lidar_spacing_m: float = _rule(gt=0)
-    goal_timeout_s: float = _rule(gt=0)
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    """The high-level controller (§3.5.1); see config/control.yaml for the reasons."""
+
+    reach_timeout_s: float = _rule(gt=0)  # a goal is given up after this ...
+    reach_timeout_per_m_s: float = _rule(ge=0)  # ... plus this per metre of straight line
+    on_reach_timeout: Literal["scan", "skip"]
+    stop_timeout_s: float = _rule(gt=0)
+    checkpoint_spacing_m: float = _rule(gt=0)
+    checkpoints_kept: int = _rule(ge=1)
+    checkpoint_min_distance_m: float = _rule(ge=0)
+    start_tolerance_m: float = _rule(ge=0)
+
+
+@dataclass(frozen=True)
+class TeleopConfig:
+    """Game-pad indices into sensor_msgs/Joy arrays and teleop limits (§3.5.2)."""
+
+    button_a: int = _rule(ge=0)
+    button_b: int = _rule(ge=0)
+    button_x: int = _rule(ge=0)
+    button_y: int = _rule(ge=0)
+    button_lb: int = _rule(ge=0)
+    button_rb: int = _rule(ge=0)
+    button_start: int = _rule(ge=0)
+    axis_lt: int = _rule(ge=0)
+    axis_rt: int = _rule(ge=0)
+    axis_linear: int = _rule(ge=0)
+    axis_angular: int = _rule(ge=0)
+    trigger_held_below: float = _rule(ge=-1, le=1)
+    stick_deadzone: float = _rule(ge=0, le=1)
+    max_linear_m_s: float = _rule(gt=0)
+    max_angular_deg_s: float = _rule(gt=0)
 
 
 @dataclass(frozen=True)
@@ -141,10 +176,12 @@ class Config:
     tls: ScannerConfig
     lidar: ScannerConfig
     nbs: NbsConfig
+    control: ControlConfig
+    teleop: TeleopConfig
 
 
 SECTIONS = {"planner": PlannerConfig, "robot": RobotConfig, "nbs": NbsConfig, "tls": ScannerConfig,
-            "lidar": ScannerConfig}
+            "lidar": ScannerConfig, "control": ControlConfig, "teleop": TeleopConfig}
 _ORDERED = {ScannerConfig: [("min_range_m", "max_range_m"), ("v_min_deg", "v_max_deg")]}
 _LIMITS = {"gt": (operator.gt, ">"), "ge": (operator.ge, ">="), "le": (operator.le, "<=")}
 _CLI = "command line"
@@ -291,7 +328,7 @@ def load_config(path: str | Path | None = None, overrides: Mapping | None = None
     if not isinstance(scanners, dict) or not isinstance(scanners.get("presets"), dict):
         raise InputError("expected a mapping with 'presets', 'tls', 'lidar'", path=scanners_path)
     layers = _Layers(scanners["presets"], scanners_path)
-    for section in ("planner", "robot", "nbs"):
+    for section in ("planner", "robot", "nbs", "control", "teleop"):
         layers.section(section, _read_yaml(config_path(f"{section}.yaml")),
                        config_path(f"{section}.yaml"))
     for section in ("tls", "lidar"):

@@ -88,7 +88,7 @@ class OccupancyMap(_RayCasting):
                                     erase: bool = False) -> tuple[int, int]:
         """insert_point_cloud(lazy=True) on all threads; the same result, bit for bit.
 
-        erase: the dynamic-object eraser first (as nbs_core.erase_along_rays). Returns
+        erase: the dynamic-object eraser first (as ess.planning.nbs.core.erase_along_rays). Returns
         (dropped non-finite points, erased voxels)."""
         return self._raw.insert_point_cloud_parallel(as_points(points), np.asarray(origin, float),
                                                      max_range, 0, erase)

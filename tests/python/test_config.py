@@ -43,7 +43,8 @@ def test_defaults_load_and_follow_the_thesis():
 
 
 def test_every_bundled_value_has_a_comment():
-    for name in ("planner.yaml", "robot.yaml", "scanners.yaml"):
+    for name in ("planner.yaml", "robot.yaml", "scanners.yaml", "nbs.yaml", "control.yaml",
+                 "teleop.yaml"):
         for line in config_path(name).read_text().splitlines():
             code = line.split("#")[0]
             if ":" in code and code.split(":", 1)[1].strip() != "":
@@ -153,7 +154,7 @@ def test_config_to_dict_round_trips_through_yaml(tmp_path):
     c = load_config(overrides={"planner.sps": 7, "planner.z_band": [0.2, 1.1], "tls": "BLK360-0.11",
                                "planner.floor_z": -0.3, "robot.inflation_radius_m": 0.8})
     d = config_to_dict(c)
-    assert set(d) == {"planner", "robot", "nbs", "tls", "lidar"}
+    assert set(d) == {"planner", "robot", "nbs", "tls", "lidar", "control", "teleop"}
     assert d["planner"]["z_band"] == [0.2, 1.1]
     assert yaml.safe_load(yaml.safe_dump(d)) == d
     path = save_config(c, tmp_path / "mission" / "config.yaml")

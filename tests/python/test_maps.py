@@ -104,7 +104,7 @@ def test_parallel_insertion_equals_octomaps():
 
 
 def test_insertion_with_the_eraser_frees_a_departed_object():
-    from ess.planning.nbs_core import erase_along_rays
+    from ess.planning.nbs.core import erase_along_rays
 
     ys, zs = np.meshgrid(np.arange(-2, 2, 0.05), np.arange(0, 2, 0.05))
     wall = np.column_stack([np.full(ys.size, 5.02), ys.ravel(), zs.ravel()])

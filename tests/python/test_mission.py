@@ -6,12 +6,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ess.cli import simulate
 from ess.config import load_config
+from ess.journal import read_journal
 from ess.maps import OccupancyMap
-from ess.sim import World
-from ess.sim.journal import read_journal
-from ess.sim.mission import Mission, operator_mask, run_mission
+from ess.planning.nbs.operator_filter import operator_mask
+from ess.sim.ground_truth import GroundTruth
+from ess.sim.mission import SimMission, run_mission
+from ess.sim.simulate import simulate
 
 FAST = {"planner.candidate_step_m": 1.0, "planner.candidate_offset_m": 0.5,
         "robot.inflation_radius_m": 0.4, "tls": "BLK360-0.11", "nbs.candidates": 20,
@@ -70,10 +71,10 @@ def test_without_prior_the_first_scan_is_at_the_start(hall, tmp_path):
 
 
 def test_unreachable_sp_is_skipped_and_recorded(hall, tmp_path):
-    world = World.load(hall)
+    world = GroundTruth.load(hall)
     pk = [(1.5, 1.5), (5.0, 5.0), (3.0, 8.0)]  # (5, 5) is inside robot1's pedestal
-    run_mission(world, tmp_path / "m", config(**{"nbs.max_sps": 3}), pk, 3, seed=0,
-                progress=False)
+    run_mission(world, tmp_path / "m", config(**{"control.on_reach_timeout": "skip"}), pk, 2,
+                seed=0, progress=False)
     events = read_journal(tmp_path / "m" / "journal.jsonl")
     unreachable = [e for e in events if e["event"] == "unreachable"]
     assert unreachable and unreachable[0]["x"] == pytest.approx(5.0)
@@ -81,25 +82,25 @@ def test_unreachable_sp_is_skipped_and_recorded(hall, tmp_path):
         [pytest.approx((1.5, 1.5), abs=0.11), pytest.approx((3.0, 8.0), abs=0.11)]
 
 
-def test_nan_points_are_dropped_and_an_empty_cloud_changes_nothing(hall, tmp_path,
-                                                                   monkeypatch):
-    world = World.load(hall)
-    mission = Mission(world, config(), tmp_path, seed=0, progress=False)
-    real_scan = mission.lidar.scan
+def test_nan_points_are_dropped(hall, tmp_path, monkeypatch):
+    world = GroundTruth.load(hall)
+    mission = SimMission(world, config(), tmp_path, seed=0, pk_sps=[(1.5, 1.5)], total_sps=1,
+                         progress=False)
+    real_scan = mission.robot.lidar_model.scan
 
     def with_nans(*args, **kwargs):
         points, origin = real_scan(*args, **kwargs)
         points[::7] = np.nan
         return points, origin
 
-    monkeypatch.setattr(mission.lidar, "scan", with_nans)
-    mission.lidar_cloud(mission.robot.pose, mission.robot.pose)
-    assert mission.state.dropped_points > 100
-    before = mission.state.dynamic.num_leaf_nodes()
-    monkeypatch.setattr(mission.lidar, "scan", lambda *a, **k: (np.zeros((0, 3)), (1, 1, 1)))
-    mission.lidar_cloud(mission.robot.pose, mission.robot.pose)
-    assert mission.state.dynamic.num_leaf_nodes() == before
-    mission.finish()
+    monkeypatch.setattr(mission.robot.lidar_model, "scan", with_nans)
+    try:
+        assert mission.run() == "reached 1 scanning positions"
+    finally:
+        mission.finish()
+    stop = read_journal(tmp_path / "journal.jsonl")[-1]
+    assert stop["event"] == "stop" and stop["dropped_points"] > 100
+    assert mission.phase.clouds >= 2 and mission.phase.dynamic.num_leaf_nodes() > 1000
 
 
 def test_no_reachable_candidate_ends_at_the_start(hall, tmp_path, monkeypatch):
@@ -149,16 +150,22 @@ def test_plan_on_a_disturbed_twin_run_in_the_real_hall(hall, tmp_path):
 
 
 def test_clouds_go_into_the_model_where_the_robot_believes_it_is(hall, tmp_path):
-    world = World.load(hall)
+    from ess.planning.nbs import NbsPhase
+    from ess.sim.sim_robot import SimRobot
+
+    world = GroundTruth.load(hall)
+    cfg = config(**{"nbs.operator_filter": False})
     centres = []
-    for name, offset in (("true", 0.0), ("off", 1.0)):
-        (tmp_path / name).mkdir()
-        mission = Mission(world, config(**{"nbs.operator_filter": False}), tmp_path / name,
-                          seed=0, progress=False)
-        pose = mission.robot.pose.copy()
-        mission.lidar_cloud(pose, pose + [offset, 0.0, 0.0])
-        centres.append(mission.dynamic_model().occupied_centers())
-        mission.finish()
+    for offset in (0.0, 1.0):
+        robot = SimRobot(world, cfg, np.random.default_rng(0))
+        robot.clouds()  # the one taken at the start
+        phase = NbsPhase(cfg, world.resolution, world.floor_z, world.start_xy,
+                         np.random.default_rng(0))
+        pose = robot.body.pose.copy()
+        robot._cloud(pose, pose + [offset, 0.0, 0.0], 0.0)
+        (cloud,) = robot.clouds()
+        phase.add_cloud(cloud.points, cloud.sensor_pose)
+        centres.append(phase.dynamic_model().occupied_centers())
     # The same cloud, registered 1 m further along x: the model moves with the belief.
     assert len(centres[0]) == pytest.approx(len(centres[1]), rel=0.02)
     assert centres[1][:, 0].mean() - centres[0][:, 0].mean() == pytest.approx(1.0, abs=0.02)
@@ -169,13 +176,13 @@ def test_pose_noise_reaches_the_journal(hall, tmp_path):
     overrides = {"planner.sps": 3, "nbs.max_sps": 3, "robot.pose_noise_xy_m": 0.05}
     simulate(hall, tmp_path / "m", config(**overrides), None, seed=2, progress=False)
     scans = [e for e in read_journal(tmp_path / "m" / "journal.jsonl") if e["event"] == "scan"]
-    error = [np.hypot(e["x_believed"] - e["x"], e["y_believed"] - e["y"]) for e in scans]
+    error = [np.hypot(e["x"] - e["x_true"], e["y"] - e["y_true"]) for e in scans]
     assert len(scans) == 3 and all(0 < d < 0.3 for d in error)
     simulate(hall, tmp_path / "exact", config(**{**overrides, "robot.pose_noise_xy_m": 0.0}),
              None, seed=2, progress=False)
     scans = [e for e in read_journal(tmp_path / "exact" / "journal.jsonl")
              if e["event"] == "scan"]
-    assert all((e["x_believed"], e["y_believed"]) == (e["x"], e["y"]) for e in scans)
+    assert all((e["x_true"], e["y_true"]) == (e["x"], e["y"]) for e in scans)
 
 
 AWS_WORLD = (Path(__file__).resolve().parents[2] / ".." /
@@ -202,4 +209,4 @@ def test_mission_in_the_real_aws_gazebo_warehouse(tmp_path):
     s_tls = [float(r.split(",")[5]) for r in rows]
     assert s_tls == sorted(s_tls) and s_tls[-1] > 0.2  # every scan adds, the warehouse shows
     assert (out / "mission.png").stat().st_size > 0
-    assert World.load(tmp_path / "aws" / "world").name == "aws"  # the pictures' titles
+    assert GroundTruth.load(tmp_path / "aws" / "world").name == "aws"  # the pictures' titles

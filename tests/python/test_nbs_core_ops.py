@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from ess.config import load_config
 from ess.maps import FREE, OCCUPIED, UNKNOWN, DenseGrid, OccupancyMap
-from ess.planning import nbs_core
+from ess.planning.nbs import core as nbs_core
 
 RES = 0.1
 

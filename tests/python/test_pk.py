@@ -90,7 +90,7 @@ def small_config(tmp_path):
 
 def test_cli_writes_the_plan_files_and_a_2d_prior_works(hall, tmp_path):
     cfg = small_config(tmp_path)
-    r = ess("plan", hall, "-o", tmp_path / "p3", "--config", cfg, "--sps", 4)
+    r = ess("plan", hall, "-o", tmp_path / "p3", "--config", cfg, "--pk-sps", 4)
     assert r.returncode == 0, r.stderr
     doc = yaml.safe_load((tmp_path / "p3" / "plan.yaml").read_text())
     assert len(doc["scanning_positions"]) == 4
@@ -125,7 +125,7 @@ def test_impossible_start_is_one_line_and_status_2(hall, tmp_path, start, words)
 
 def test_more_sps_than_candidates_plans_and_says_so(hall, tmp_path):
     r = ess("plan", hall, "-o", tmp_path / "out", "--config", small_config(tmp_path),
-            "--sps", 500)
+            "--pk-sps", 500)
     assert r.returncode == 0, r.stderr
     assert "note:" in r.stdout
     doc = yaml.safe_load((tmp_path / "out" / "plan.yaml").read_text())

@@ -75,7 +75,7 @@ def test_read_plan_rejects_malformed_files(tmp_path):
     good = write_plan(make_plan(3), tmp_path)[0]
     doc = yaml.safe_load(good.read_text())
     bad = tmp_path / "bad.yaml"
-    cases = [("", "expected a mapping"), ("a: [1", "not a readable plan"),
+    cases = [("", "expected a mapping"), ("a: [1", "not a readable plan file"),
              ({k: v for k, v in doc.items() if k != "coverage"}, "field 'coverage': missing key"),
              ({**doc, "path_length_m": "long"}, "field 'path_length_m': expected a number")]
     sps = [dict(sp) for sp in doc["scanning_positions"]]

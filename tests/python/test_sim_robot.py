@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from ess.config import load_config
+from ess.keys import KEY_OFFSET
 from ess.maps import OccupancyMap
-from ess.sim import Robot, World
+from ess.sim import GroundTruth, Robot
 from ess.sim.robot import UNREACHABLE_TIMEOUT_S
 from ess.world.build import build_world
 
@@ -23,11 +24,11 @@ ROBOT = CFG.robot  # 1 m/s, 3 m/s², inflation 0.66 m
 def box_keys(lo, hi) -> np.ndarray:
     a, b = (np.round(np.asarray(v) / RES).astype(int) for v in (lo, hi))
     g = np.meshgrid(*(np.arange(a[i], b[i]) for i in range(3)), indexing="ij")
-    return np.stack([x.ravel() for x in g], axis=1) + 32768
+    return np.stack([x.ravel() for x in g], axis=1) + KEY_OFFSET
 
 
 @pytest.fixture(scope="module")
-def room() -> World:
+def room() -> GroundTruth:
     """10 × 6 m room; a wall from the south side (x 4.5–5.5, y 0–4) splits its lower part;
     a closed 1.6 m box room (x 7.5–9.1, y 4.0–5.6) nobody can enter."""
     boxes = [((-0.1, -0.1, -0.1), (10.1, 6.1, 0.0)),  # floor
@@ -38,7 +39,7 @@ def room() -> World:
              ((7.5, 4.1, 0.0), (7.6, 5.5, 2.0)), ((9.0, 4.1, 0.0), (9.1, 5.5, 2.0))]
     m = OccupancyMap(RES)
     m.set_occupied_keys(np.concatenate([box_keys(*b) for b in boxes]).astype(np.int32))
-    return World.from_map(m, 0.0, (2.0, 2.0))
+    return GroundTruth.from_map(m, 0.0, (2.0, 2.0))
 
 
 def test_drives_around_the_obstacle(room):
@@ -125,7 +126,7 @@ def test_pose_noise_is_seeded(room):
 def test_drives_the_sample_hall(tmp_path_factory):
     out = tmp_path_factory.mktemp("robot") / "hall"
     build_world(ROOT / "config" / "worlds" / "factory_hall.csv", out, density=50, progress=False)
-    world = World.load(out)
+    world = GroundTruth.load(out)
     robot = Robot(world, dataclasses.replace(ROBOT, speed_m_s=0.5))
     assert np.allclose(robot.pose[:2], world.start_xy)
     goals = [(36.45, 20.15), (3.55, 4.35), (46.45, 4.05)]

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from ess.config import load_config
 from ess.errors import InputError
+from ess.keys import KEY_OFFSET
 from ess.maps import OccupancyMap
-from ess.sim import NO_OBJECT, LidarModel, PlyWriter, TlsModel, World, downsample
+from ess.sim import NO_OBJECT, GroundTruth, LidarModel, PlyWriter, TlsModel, downsample
 from ess.sim.lidar import range_sigma
 from ess.world.build import build_world
 from ess.world.reference import read_ply
@@ -26,7 +27,7 @@ def box_keys(lo, hi, res: float = RES) -> np.ndarray:
     a = np.round(np.asarray(lo) / res).astype(int)
     b = np.round(np.asarray(hi) / res).astype(int)
     g = np.meshgrid(*(np.arange(a[i], b[i]) for i in range(3)), indexing="ij")
-    return np.stack([x.ravel() for x in g], axis=1) + 32768
+    return np.stack([x.ravel() for x in g], axis=1) + KEY_OFFSET
 
 
 def room_map(extra=()) -> OccupancyMap:
@@ -69,7 +70,7 @@ def range_error(points, o) -> tuple[np.ndarray, np.ndarray]:
 
 @pytest.fixture(scope="module")
 def room():
-    return World.from_map(room_map(), 0.0, (1.0, 1.0))
+    return GroundTruth.from_map(room_map(), 0.0, (1.0, 1.0))
 
 
 # --- LiDAR ---------------------------------------------------------------------------------
@@ -110,7 +111,7 @@ def test_lidar_reported_pose_moves_the_cloud(room):
 
 def test_lidar_range_window(room):
     pillar = ((2.6, 1.6, 0.0), (2.8, 1.8, 3.0))  # 0.3–0.5 m from the sensor: under 1 m
-    world = World.from_map(room_map([pillar]), 0.0, (1.0, 1.0))
+    world = GroundTruth.from_map(room_map([pillar]), 0.0, (1.0, 1.0))
     cfg = dataclasses.replace(CFG.lidar, min_range_m=1.0, max_range_m=3.0)
     lidar = LidarModel(cfg)
     pts, o = lidar.scan(world, (2.2, 1.7, 0.0), np.random.default_rng(2))
@@ -147,7 +148,7 @@ def wall():
     m.set_occupied_keys(box_keys((10.0, -20.0, 0.0), (10.1, 20.0, 6.0)).astype(np.int32))
     n = rng.poisson(240 * 2000)
     pts = np.c_[np.full(n, 10.05), rng.uniform(-20, 20, n), rng.uniform(0, 6, n)]
-    return World.from_map(m, 0.0, (0.0, 0.0), reference=(pts.astype(np.float32),
+    return GroundTruth.from_map(m, 0.0, (0.0, 0.0), reference=(pts.astype(np.float32),
                                                          np.full(n, 7, np.int32)))
 
 
@@ -186,7 +187,7 @@ def test_tls_exact_and_reverse_see_the_same_voxels():
     box = ((3.0, 1.5, 0.0), (4.0, 2.5, 1.2))
     shell = sample_box_faces((0, 0, 0), ROOM, 2000, rng, -1, inward=True)
     inner = sample_box_faces(*box, 2000, rng, 0, inward=False)
-    world = World.from_map(room_map([box]), 0.0, (1.0, 1.0), reference=(
+    world = GroundTruth.from_map(room_map([box]), 0.0, (1.0, 1.0), reference=(
         np.concatenate([shell[0], inner[0]]).astype(np.float32), np.r_[shell[1], inner[1]]))
     cfg = dataclasses.replace(CFG.tls, h_step_deg=0.2, v_step_deg=0.2)
     sp = (1.2, 1.1, 1.0)
@@ -210,14 +211,14 @@ def test_tls_exact_and_reverse_see_the_same_voxels():
 def hall(tmp_path_factory):
     out = tmp_path_factory.mktemp("sim") / "hall"
     build_world(ROOT / "config" / "worlds" / "factory_hall.csv", out, density=50, progress=False)
-    return World.load(out)
+    return GroundTruth.load(out)
 
 
 def test_world_load_rejects_other_folders(tmp_path):
     with pytest.raises(InputError, match="not a world folder"):
-        World.load(tmp_path)
+        GroundTruth.load(tmp_path)
     with pytest.raises(InputError):
-        World.load(tmp_path / "absent")
+        GroundTruth.load(tmp_path / "absent")
 
 
 def test_sensors_on_the_sample_hall(hall):
@@ -258,7 +259,7 @@ def test_ply_writer_appends_and_finalises_atomically(tmp_path):
 
 
 # --- where rays meet the surface -----------------------------------------------------------
-def tilted_wall(rng) -> World:
+def tilted_wall(rng) -> GroundTruth:
     """A wall x = 4 + 0.35 y (cutting through voxels at a slant), 6 m high, with its
     voxels and a dense reference cloud on the plane."""
     n = 400_000
@@ -266,7 +267,7 @@ def tilted_wall(rng) -> World:
     pts = np.c_[4.0 + 0.35 * y, y, z]
     m = OccupancyMap(RES)
     m.set_occupied(pts)
-    return World.from_map(m, 0.0, (0.0, 0.0), reference=(pts.astype(np.float32),
+    return GroundTruth.from_map(m, 0.0, (0.0, 0.0), reference=(pts.astype(np.float32),
                                                          np.full(n, 3, np.int32)))
 
 
@@ -315,7 +316,7 @@ def test_surfels_need_enough_points_and_fall_back_to_the_entry_face():
     empty = np.array([[0.15, 2.05, 0.05]])
     m.set_occupied(np.vstack([few, plane, empty]))
     pts = np.vstack([few, plane]).astype(np.float32)
-    world = World.from_map(m, -5.0, (0.0, 0.0), reference=(pts, np.zeros(len(pts), np.int32)))
+    world = GroundTruth.from_map(m, -5.0, (0.0, 0.0), reference=(pts, np.zeros(len(pts), np.int32)))
     ranges = []
     for y in (0.05, 1.05, 2.05):
         hit, r, _ = surface_hits(world, np.array([-1.0, y, 0.05]), np.array([[1.0, 0.0, 0.0]]),

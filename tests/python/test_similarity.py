@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from ess.errors import InputError
 from ess.evaluation import compare, compare_points
+from ess.keys import KEY_OFFSET, centre
 from ess.maps import DenseGrid, OccupancyMap
-from ess.world.truth import KEY_OFFSET, Truth
+from ess.world.truth import Truth
 
 RES = 0.1
 MIN_KEY = np.array([KEY_OFFSET - 2, KEY_OFFSET + 3, KEY_OFFSET - 1], np.int32)  # x, z < 0
@@ -21,8 +22,7 @@ def small_truth() -> Truth:
 
 
 def centres(truth: Truth, ijk) -> np.ndarray:
-    ijk = np.asarray(ijk, float).reshape(-1, 3)
-    return (ijk + truth.min_key - KEY_OFFSET + 0.5) * truth.resolution
+    return centre(np.asarray(ijk).reshape(-1, 3) + truth.min_key, truth.resolution)
 
 
 def grid_ijk(xs, ys, zs) -> np.ndarray:

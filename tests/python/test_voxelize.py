@@ -5,8 +5,9 @@ import time
 import numpy as np
 import pytest
 from ess import _core
+from ess.keys import KEY_OFFSET
 
-KEY0 = 32768
+KEY0 = KEY_OFFSET
 
 
 def box_mesh(lo, hi):

@@ -10,6 +10,7 @@ import pytest
 import trimesh
 from ess import _core
 from ess.errors import InputError
+from ess.keys import KEY_OFFSET, coord_to_key
 from ess.maps import OCCUPIED, OccupancyMap
 from ess.world import build as build_mod
 from ess.world.build import build_world
@@ -17,7 +18,7 @@ from ess.world.layout import load_layout
 from ess.world.reference import read_ply
 from ess.world.sdf_pose import parse_pose
 from ess.world.templates import load_template
-from ess.world.truth import FREE, INTERIOR, KEY_OFFSET, load_truth
+from ess.world.truth import FREE, INTERIOR, load_truth
 
 RES, DENSITY = 0.1, 2000.0
 LAYOUT = """# hall: 6 5 3
@@ -136,7 +137,7 @@ def test_truth_grid(world):
     assert (t.origin <= 1e-9).all() and (upper >= np.array(layout.hall_size) - 1e-9).all()
 
     def label_at(xyz):
-        k = np.floor(np.asarray(xyz) / RES).astype(int) + KEY_OFFSET - t.min_key
+        k = coord_to_key(xyz, RES) - t.min_key
         return t.labels[tuple(k)]
 
     assert label_at((1.0, 1.0, 1.0)) == FREE  # the start at sensor height

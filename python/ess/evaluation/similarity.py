@@ -19,8 +19,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ess.errors import InputError
+from ess.keys import centre, coord_to_key
 from ess.maps import DenseGrid, OccupancyMap, as_points
-from ess.world.truth import FREE, INTERIOR, KEY_OFFSET, OCCUPIED, Truth, coord_to_key
+from ess.world.truth import FREE, INTERIOR, OCCUPIED, Truth
 
 FREE_WEIGHT = 0.01  # Eq. 3.7: free space is only assumed, and there is far more of it
 _CHUNK = 1 << 21  # truth voxels per states() call in the "states" method (~50 MB of centres)
@@ -102,10 +103,9 @@ def _compare_states(model: OccupancyMap | DenseGrid, truth: Truth) -> Comparison
     flat = np.flatnonzero(truth.labels.ravel() != INTERIOR)
     labels = truth.labels.ravel()[flat]
     states = np.empty(len(flat), np.int8)
-    base = truth.min_key.astype(np.float64) - KEY_OFFSET + 0.5
     for i in range(0, len(flat), _CHUNK):
         ijk = np.stack(np.unravel_index(flat[i:i + _CHUNK], truth.labels.shape), axis=1)
-        states[i:i + _CHUNK] = model.states((ijk + base) * truth.resolution)
+        states[i:i + _CHUNK] = model.states(centre(ijk + truth.min_key, truth.resolution))
     return _from_cells(truth, *_count_codes(labels, states))
 
 
@@ -135,7 +135,7 @@ def compare_points(points, truth: Truth, resolution: float | None = None) -> Com
         _check_resolution(float(resolution), truth, "point cloud")
     pts = as_points(points)
     pts = pts[np.isfinite(pts).all(axis=1)]
-    idx = coord_to_key(pts, truth.resolution).astype(np.int64) - truth.min_key
+    idx = coord_to_key(pts, truth.resolution) - truth.min_key
     shape = np.array(truth.labels.shape)
     idx = idx[np.all((idx >= 0) & (idx < shape), axis=1)]
     # A mask over the grid removes duplicate voxels in O(N), without sorting millions of points.

@@ -17,12 +17,12 @@ import numpy as np
 import yaml
 
 from ess.errors import InputError
+from ess.keys import KEY_OFFSET, centre, coord_to_key, corner
 from ess.maps import OccupancyMap
 from ess.planning.grid2d import FREE, OCCUPIED, UNKNOWN, Grid2D
 
 log = logging.getLogger(__name__)
 
-KEY_OFFSET = 32768  # OctoMap key of coordinate 0 at depth 16
 SLAB_GAP_M = 0.25  # occupied layers this close belong to one floor (a slab seen from both sides)
 MAX_FLOOR_RUN_M = 0.5  # a column's lowest run thicker than this is a wall or a machine, no floor
 YAML_KEYS = ("image", "resolution", "origin")
@@ -47,7 +47,7 @@ def _column_floor_tops(centres: np.ndarray, res: float) -> np.ndarray:
     Layers up to SLAB_GAP_M apart join one run (a noisy floor two voxels thick, or a modelled
     slab whose inside is empty); runs thicker than MAX_FLOOR_RUN_M are walls and are dropped.
     """
-    keys = np.floor(centres / res).astype(np.int64)
+    keys = coord_to_key(centres, res)
     col = (keys[:, 0] - keys[:, 0].min()) * (1 << 24) + (keys[:, 1] - keys[:, 1].min())
     order = np.lexsort((keys[:, 2], col))
     col, z = col[order], keys[order, 2]
@@ -82,12 +82,13 @@ def _detect_floor(centres: np.ndarray, res: float) -> float:
     values, counts = np.unique(tops, return_counts=True)
     floor_key = values[counts.argmax()]
     near = np.abs(tops - floor_key) <= round(0.3 / res)  # the floor, not what stands on it
-    spread = (np.percentile(tops[near], 90) - np.percentile(tops[near], 10)) * res
+    layers = tops[near] - KEY_OFFSET  # layer indices counted from z = 0, small numbers
+    spread = (np.percentile(layers, 90) - np.percentile(layers, 10)) * res
     if spread > 0.1:  # more than the band's lower margin: a tilted or stepped floor
         log.warning("the floor is not level: its height varies by %.2f m (10-90 %%) around "
                     "z = %.2f; low obstacles may be missed or floor marked as obstacle",
-                    spread, floor_key * res)
-    return float(floor_key * res)
+                    spread, corner(floor_key, res))
+    return float(corner(floor_key, res))
 
 
 def _from_truth(folder: Path):
@@ -102,7 +103,7 @@ def _from_truth(folder: Path):
             hall = (z["hall_min"], z["hall_max"]) if "hall_min" in z.files else None
     except (OSError, KeyError, ValueError) as e:
         raise InputError(f"cannot read the start from truth.npz: {e}", path=path) from None
-    x, y = (key[:2] - KEY_OFFSET + 0.5) * res
+    x, y = centre(key[:2], res)
     return (float(x), float(y)), hall
 
 

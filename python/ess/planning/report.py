@@ -15,6 +15,7 @@ import yaml
 from ess.errors import InputError
 from ess.fileio import atomic_path
 from ess.planning.plan import Plan, ScanningPosition
+from ess.yaml_input import read_yaml
 
 CSV_HEADER = "order,x,y,z,heading_deg"
 _REQUIRED = ("scanning_positions", "path_length_m", "greedy_path_length_m",
@@ -133,12 +134,7 @@ def _xy(doc: Mapping, key: str, path: Path) -> np.ndarray:
 def read_plan(path: str | Path) -> Plan:
     """A plan.yaml back as a Plan; InputError naming the file, the SP (row) and the field."""
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError("no such plan file", path=path) from None
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise InputError(f"not a readable plan: {' '.join(str(exc).split())}", path=path) from None
+    doc = read_yaml(path, "plan file")
     if not isinstance(doc, dict):
         raise InputError(f"expected a mapping with {', '.join(_REQUIRED)}", path=path)
     for key in _REQUIRED:

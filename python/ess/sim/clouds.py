@@ -1,8 +1,5 @@
-"""Point-cloud helpers of the simulator: voxel downsampling and an incremental PLY writer.
-
-Downsampling (§2.4.2: "each new scan is uniformly downsampled") keeps one point per voxel,
-the centroid of the voxel's points or the first of them (which keeps a real measurement and
-lets attributes such as object ids follow by index).
+"""Point-cloud files of the simulator: an incremental PLY writer (downsampling lives in
+ess.pointcloud, shared with the NBS phase).
 
 `PlyWriter` appends clouds scan after scan to a hidden file beside the target (lidar.ply,
 tls.ply of a mission) in the reference cloud's format (float x, y, z, int object_id, so
@@ -20,51 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ess.pointcloud import downsample, voxel_groups  # noqa: F401  (the simulator's thinning)
 from ess.world.reference import PLY_DTYPE
 
 NO_OBJECT = np.iinfo(np.int32).min  # object id of a point that belongs to no known object
 _COUNT_DIGITS = 20  # room in the header for any int64 count
-
-
-def voxel_groups(points: np.ndarray, voxel: float) -> tuple[np.ndarray, np.ndarray]:
-    """(inverse (N,) voxel label of each point, first (V,) index of each voxel's first point)."""
-    if not voxel > 0:
-        raise ValueError(f"voxel must be > 0 m, got {voxel}")
-    keys = np.floor(np.asarray(points, np.float64) / voxel).astype(np.int64)
-    if len(keys) == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    keys -= keys.min(axis=0)
-    span = keys.max(axis=0) + 1
-    if float(span[0]) * float(span[1]) * float(span[2]) < 2.0**62:  # one int64 per voxel
-        flat = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
-        _, first, inverse = np.unique(flat, return_index=True, return_inverse=True)
-    else:  # a huge extent at a tiny voxel: slower row-wise unique
-        _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
-    return inverse.ravel(), first
-
-
-def downsample(points: np.ndarray, voxel: float, method: str = "centroid",
-               return_index: bool = False):
-    """One point per voxel of edge `voxel`: the centroid of its points, or the first one.
-
-    Non-finite points are dropped first. return_index (method 'first' only): also the indices
-    of the kept points, to carry attributes along.
-    """
-    pts = np.asarray(points, np.float64).reshape(-1, 3)
-    finite = np.flatnonzero(np.isfinite(pts).all(axis=1))
-    pts = pts[finite]
-    inverse, first = voxel_groups(pts, voxel)
-    if method == "first":
-        out = pts[first]
-        return (out, finite[first]) if return_index else out
-    if method != "centroid":
-        raise ValueError(f"method must be 'centroid' or 'first', got {method!r}")
-    if return_index:
-        raise ValueError("return_index needs method='first' (a centroid is no input point)")
-    counts = np.bincount(inverse, minlength=len(first)).astype(np.float64)
-    sums = np.stack([np.bincount(inverse, weights=pts[:, i], minlength=len(first))
-                     for i in range(3)], axis=1)
-    return sums / counts[:, None]
 
 
 class PlyWriter:
@@ -140,6 +97,3 @@ class PlyWriter:
             self.close()
         else:
             self.abort()
-
-
-PlyAppender = PlyWriter  # the name the mission runner uses

@@ -20,7 +20,7 @@ from ess.config import ScannerConfig
 from ess.sim.clouds import downsample  # noqa: F401  (re-exported: LiDAR clouds are thinned)
 
 if TYPE_CHECKING:
-    from ess.sim import World
+    from ess.sim.ground_truth import GroundTruth
 
 
 def azimuths(h_fov_deg: float, h_step_deg: float) -> np.ndarray:
@@ -75,7 +75,7 @@ def chord_ranges(origin: np.ndarray, directions: np.ndarray, centres: np.ndarray
 CONTINUE_TIMES = 3  # a ray may pass this many voxels that the surface only clips
 
 
-def surface_hits(world: World, origin: np.ndarray, directions: np.ndarray, max_range: float,
+def surface_hits(world: GroundTruth, origin: np.ndarray, directions: np.ndarray, max_range: float,
                  threads: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rays cast in the truth to the surface: (hit mask, range of each hit ray, centre of the
     voxel it ended in), for the rays that hit.
@@ -135,11 +135,11 @@ class LidarModel:
     def n_rays(self) -> int:
         return len(self.directions)
 
-    def origin(self, world: World, pose) -> np.ndarray:
+    def origin(self, world: GroundTruth, pose) -> np.ndarray:
         """Sensor position of a robot pose (x, y, yaw[, ...]): height_m above the floor."""
         return np.array([pose[0], pose[1], world.floor_z + self.config.height_m], np.float64)
 
-    def scan(self, world: World, pose, rng: np.random.Generator | None = None,
+    def scan(self, world: GroundTruth, pose, rng: np.random.Generator | None = None,
              reported_pose=None) -> LidarScan:
         """One revolution at the true pose (x, y, yaw): points in the world frame (rng None:
         no noise). reported_pose: the pose the robot believes it has (pose noise); the cloud

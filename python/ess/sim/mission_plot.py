@@ -40,8 +40,9 @@ def plot_mission(grid: Grid2D, trajectory: np.ndarray, events: list[dict],
     scans = [e for e in events if e.get("event") == "scan"]
     for e in scans:
         colour = PHASE_COLOURS.get(e["phase"], "black")
-        ax.plot(e["x"], e["y"], "o", ms=6, mfc=colour, mec="white", mew=1.0, zorder=4)
-        ax.annotate(str(e["index"]), (e["x"], e["y"]), xytext=(4, 4), textcoords="offset points",
+        x, y = e.get("x_true", e["x"]), e.get("y_true", e["y"])  # on the truth's map
+        ax.plot(x, y, "o", ms=6, mfc=colour, mec="white", mew=1.0, zorder=4)
+        ax.annotate(str(e["index"]), (x, y), xytext=(4, 4), textcoords="offset points",
                     fontsize=7, fontweight="bold", color=colour, zorder=5, path_effects=outline)
     lost = np.array([[e["x"], e["y"]] for e in events if e.get("event") == "unreachable"])
     if len(lost):

@@ -26,7 +26,7 @@ from ess.config import RobotConfig
 from ess.planning.grid2d import FREE
 
 if TYPE_CHECKING:
-    from ess.sim import World
+    from ess.sim.ground_truth import GroundTruth
 
 UNREACHABLE_TIMEOUT_S = 60.0  # how long a navigation stack tries before it aborts a goal
 LIDAR_SPACING_M = 0.5
@@ -78,7 +78,7 @@ class _Profile:
 class Robot:
     """The simulated robot: true pose (x, y, yaw), clock t, odometer."""
 
-    def __init__(self, world: World, config: RobotConfig, start_xy=None,
+    def __init__(self, world: GroundTruth, config: RobotConfig, start_xy=None,
                  pose_noise: tuple[float, float] = (0.0, 0.0),
                  rng: np.random.Generator | int | None = 0):
         self.world, self.config = world, config
@@ -145,17 +145,36 @@ class Robot:
                  timeout_s: float = UNREACHABLE_TIMEOUT_S,
                  time_limit_s: float | None = None) -> Drive:
         """Drives to goal_xy (see the module doc for what is modelled); updates pose and clock."""
+        drive = self.plan_drive(goal_xy, lidar_spacing_m, time_limit_s=time_limit_s)
+        if drive is None:  # the stack re-plans until it gives up; nothing moves
+            t0 = self.t
+            self.t += timeout_s
+            poses = np.array([[*self.pose, t0], [*self.pose, self.t]])
+            empty = np.zeros((0, 4))
+            return Drive((float(goal_xy[0]), float(goal_xy[1])), False, "unreachable", 0.0,
+                         poses, self.estimate(poses), empty, empty)
+        self.commit(drive)
+        return drive
+
+    def plan_drive(self, goal_xy, lidar_spacing_m: float = LIDAR_SPACING_M,
+                   time_limit_s: float | None = None,
+                   stop_at_m: float | None = None) -> Drive | None:
+        """The drive to goal_xy from the current pose and clock, not yet driven (None: the
+        truth blocks the goal). It ends early after time_limit_s ('timeout') or after
+        stop_at_m of path ('blocked': something the navigation does not see)."""
         if not lidar_spacing_m > 0:
             raise ValueError(f"lidar_spacing_m must be > 0, got {lidar_spacing_m}")
         goal = (float(goal_xy[0]), float(goal_xy[1]))
         path = self.path_to(goal)
+        if path is None:
+            return None
+        return self.drive_along(path, goal, lidar_spacing_m, time_limit_s, stop_at_m)
+
+    def drive_along(self, path: np.ndarray, goal, lidar_spacing_m: float = LIDAR_SPACING_M,
+                    time_limit_s: float | None = None,
+                    stop_at_m: float | None = None) -> Drive:
+        """The drive along the (K,2) waypoints `path` from the current clock (see plan_drive)."""
         t0 = self.t
-        if path is None:  # the stack re-plans until it gives up; nothing moves
-            self.t += timeout_s
-            poses = np.array([[*self.pose, t0], [*self.pose, self.t]])
-            empty = np.zeros((0, 4))
-            return Drive(goal, False, "unreachable", 0.0, poses, self.estimate(poses), empty,
-                         empty)
         seg = np.diff(path, axis=0)
         s = np.r_[0.0, np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))]
         yaw = np.arctan2(seg[:, 1], seg[:, 0])
@@ -166,17 +185,22 @@ class Robot:
         length, reason = s[-1], "reached"
         if time_limit_s is not None and profile.T > time_limit_s:
             length, reason = profile.distance_at(time_limit_s), "timeout"
+        if stop_at_m is not None and stop_at_m < length:
+            length, reason = max(0.0, float(stop_at_m)), "blocked"
         marks = np.arange(1, int(length / lidar_spacing_m + 1e-9) + 1) * lidar_spacing_m
         if len(marks) == 0 or length - marks[-1] > 1e-6:
             marks = np.r_[marks, length]  # and where the drive ends
         inner = s[(s > 0) & (s < length)]
         pose_s = np.r_[0.0, inner, length]
         poses, lidar = (self._along(path, s, yaw, q, profile, t0) for q in (pose_s, marks))
-        self.pose = poses[-1, :3].copy()
-        self.t = float(poses[-1, 3])
-        self.odometer_m += float(length)
-        return Drive(goal, reason == "reached", reason, float(length), poses,
-                     self.estimate(poses), lidar, self.estimate(lidar))
+        return Drive((float(goal[0]), float(goal[1])), reason == "reached", reason,
+                     float(length), poses, self.estimate(poses), lidar, self.estimate(lidar))
+
+    def commit(self, drive: Drive) -> None:
+        """The robot has driven `drive` to its end: pose, clock and odometer follow."""
+        self.pose = drive.poses[-1, :3].copy()
+        self.t = float(drive.poses[-1, 3])
+        self.odometer_m += float(drive.distance_m)
 
     @staticmethod
     def _along(path, s, yaw, q, profile: _Profile, t0: float) -> np.ndarray:

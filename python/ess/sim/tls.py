@@ -37,7 +37,7 @@ from ess.sim.clouds import NO_OBJECT
 from ess.sim.lidar import azimuths, directions, elevations, measure, surface_hits
 
 if TYPE_CHECKING:
-    from ess.sim import World
+    from ess.sim.ground_truth import GroundTruth
 
 MODES = ("reverse", "exact")
 EXACT_CHUNK_RAYS = 1_000_000  # rays per cast in exact mode: bounds the temporaries (~100 MB)
@@ -69,7 +69,7 @@ class TlsModel:
         a_h, a_v = np.radians(self.config.h_step_deg), np.radians(self.config.v_step_deg)
         return 1.0 / (np.asarray(r, np.float64) ** 2 * a_h * a_v)
 
-    def origin(self, world: World, sp) -> np.ndarray:
+    def origin(self, world: GroundTruth, sp) -> np.ndarray:
         """The scanner's centre: sp (x, y, z) as given, or (x, y) at height_m above the floor."""
         sp = np.asarray(sp, np.float64).ravel()
         if len(sp) == 2:
@@ -78,14 +78,14 @@ class TlsModel:
             raise ValueError(f"sp must be (x, y, z) or (x, y), got {len(sp)} values")
         return sp
 
-    def scan(self, world: World, sp, rng: np.random.Generator | None = None) -> TlsScan:
+    def scan(self, world: GroundTruth, sp, rng: np.random.Generator | None = None) -> TlsScan:
         """One full scan from sp. rng None: no range noise (the reverse thinning then draws
         from a fixed seed, so the result is still reproducible)."""
         o = self.origin(world, sp)
         return self._reverse(world, o, rng) if self.mode == "reverse" else self._exact(world, o,
                                                                                         rng)
 
-    def _reverse(self, world: World, o: np.ndarray, rng) -> TlsScan:
+    def _reverse(self, world: GroundTruth, o: np.ndarray, rng) -> TlsScan:
         cfg = self.config
         nadir = 90.0 + cfg.v_min_deg if cfg.v_min_deg > -90.0 else 0.0  # the blind cone below
         visible = tls_visibility(world.dense, o[None], world.voxel_centres, cfg.min_range_m,
@@ -108,7 +108,7 @@ class TlsModel:
             points, kept = measure(o, d / r[:, None], r, cfg, rng)
         return TlsScan(points, world.reference_ids[sel[kept]].astype(np.int32))
 
-    def _exact(self, world: World, o: np.ndarray, rng) -> TlsScan:
+    def _exact(self, world: GroundTruth, o: np.ndarray, rng) -> TlsScan:
         rows = max(1, EXACT_CHUNK_RAYS // max(1, len(self._az)))
         has_ids = world.has_reference
         pts, ids = [], []

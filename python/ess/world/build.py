@@ -21,6 +21,7 @@ from tqdm import tqdm
 
 from ess.errors import InputError
 from ess.fileio import atomic_path, output_folder
+from ess.keys import pack_keys, unpack_keys
 from ess.world import reference, sdf_export, topview
 from ess.world import scene as scene_mod
 from ess.world import truth as truth_mod
@@ -31,17 +32,6 @@ OBJECTS_COLUMNS = ["name", "template", "kind", "x", "y", "z", "roll", "pitch", "
                    "dx", "dy", "dz", "dyaw", "voxels"]
 STAGES = ["templates", "scene", "scene.obj", "reference.ply", "voxelize", "model.bt", "truth.npz",
           "objects.csv", "world.sdf", "topview.png"]
-
-
-def _pack(keys: np.ndarray) -> np.ndarray:
-    """(M,3) 16-bit keys -> one int64 each, for fast unique/union."""
-    k = keys.astype(np.int64)
-    return (k[:, 0] << 32) | (k[:, 1] << 16) | k[:, 2]
-
-
-def _unpack(packed: np.ndarray) -> np.ndarray:
-    k = np.stack([packed >> 32, (packed >> 16) & 0xFFFF, packed & 0xFFFF], axis=1)
-    return k.astype(np.int32)
 
 
 def load_templates(layout, layout_path=None) -> dict:
@@ -69,9 +59,9 @@ def voxelize(scene: scene_mod.Scene, resolution: float) -> tuple[np.ndarray, dic
         keys = _core.voxelize_triangles(np.ascontiguousarray(part.vertices, np.float64),
                                         np.ascontiguousarray(part.faces, np.int64), resolution)
         per_part[part.id] = len(keys)  # unique within a part; parts may share voxels
-        packed.append(_pack(np.asarray(keys)))
+        packed.append(pack_keys(keys))  # one int64 each, for a fast unique
     allkeys = np.unique(np.concatenate(packed)) if packed else np.zeros(0, np.int64)
-    return _unpack(allkeys), per_part
+    return unpack_keys(allkeys).astype(np.int32), per_part
 
 
 def write_scene_obj(path: str | os.PathLike, scene: scene_mod.Scene) -> None:

@@ -21,21 +21,28 @@ import numpy as np
 
 from ess.errors import InputError
 from ess.fileio import atomic_path
+from ess.keys import KEY_OFFSET, coord_to_key
 
 # One row of the PLY body; the names are the PLY property names.
 PLY_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("object_id", "<i4")])
 _CHUNK_POINTS = 2_000_000  # bounds the float64 temporaries to ~100 MB
 # voxelize_triangles tests voxel boxes shifted down by 1e-9 voxel: a point that close below a
-# voxel face belongs to the voxel above, so its intended key is floor(c / res + 1e-9).
+# voxel face belongs to the voxel above. So a sample's intended key is the voxelizer's, which
+# deliberately differs from OctoMap's (ess.keys.coord_to_key) by that shift; its float32 copy
+# is nudged until OctoMap's key of it is the intended one.
 _VOXEL_EPS = 1e-9
 
 
+def _voxelizer_key(p64: np.ndarray, resolution: float) -> np.ndarray:
+    """The voxel the voxelizer gives a point on a face: coord_to_key's arithmetic, shifted."""
+    return (np.floor(p64 * (1.0 / resolution) + _VOXEL_EPS) + KEY_OFFSET).astype(np.int64)
+
+
 def _keep_voxels(p64: np.ndarray, p32: np.ndarray, resolution: float) -> None:
-    """Nudges p32 (in place) by ulps until floor(p32 / res) == the voxelizer's key of p64."""
-    inv = 1.0 / resolution  # OctoMap's coordToKey multiplies by 1/res
-    want = np.floor(p64 * inv + _VOXEL_EPS)
+    """Nudges p32 (in place) by ulps until its OctoMap key is the voxelizer's key of p64."""
+    want = _voxelizer_key(p64, resolution)
     for _ in range(8):  # |p32 - p64| <= 1/2 ulp, so one or two steps suffice
-        have = np.floor(p32.astype(np.float64) * inv)
+        have = coord_to_key(p32, resolution)
         bad = have != want
         if not bad.any():
             return

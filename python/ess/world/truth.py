@@ -1,7 +1,8 @@
 """Ground-truth voxel grid for the similarity score (§3.6.1, Eq. 3.7/3.8).
 
-The grid is aligned with OctoMap's keys (key = floor(coord / res) + 32768): labels[i, j, k]
-is the voxel with key min_key + (i, j, k), whose lower corner is origin + (i, j, k) * res.
+The grid is aligned with OctoMap's keys (ess.keys: floor(coord * (1 / res)) + 32768):
+labels[i, j, k] is the voxel with key min_key + (i, j, k), whose lower corner is
+origin + (i, j, k) * res.
 It covers the hall bounds and every occupied key (so the shell's outer layer is inside).
 
 labels: 1 = occupied (a surface voxel of the model), 0 = free space observable from the start
@@ -21,15 +22,10 @@ from scipy import ndimage
 
 from ess.errors import InputError
 from ess.fileio import atomic_path
+from ess.keys import coord_to_key, corner
 
-KEY_OFFSET = 32768  # octomap::OcTreeKey tree_max_val at depth 16
 OCCUPIED, FREE, INTERIOR = 1, 0, 2
 SENSOR_HEIGHT = 1.0  # m above the floor: roughly where a TLS on the robot looks from
-
-
-def coord_to_key(coords, resolution: float) -> np.ndarray:
-    """OctoMap's coordToKey, same arithmetic (multiply by 1/res, floor)."""
-    return (np.floor(np.asarray(coords, float) * (1.0 / resolution)) + KEY_OFFSET).astype(np.int32)
 
 
 @dataclass
@@ -45,7 +41,7 @@ class Truth:
     @property
     def origin(self) -> np.ndarray:
         """World coordinates of the grid's lower corner."""
-        return (self.min_key.astype(float) - KEY_OFFSET) * self.resolution
+        return corner(self.min_key, self.resolution)
 
     def counts(self) -> dict[str, int]:
         c = np.bincount(self.labels.ravel(), minlength=3)

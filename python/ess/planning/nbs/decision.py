@@ -19,7 +19,7 @@ import numpy as np
 from ess.config import Config
 from ess.maps import DenseGrid, OccupancyMap
 from ess.planning.grid2d import FREE, Grid2D
-from ess.planning.nbs_core import gains
+from ess.planning.nbs.core import gains
 from ess.planning.visibility import sphere_directions
 
 
@@ -27,12 +27,13 @@ from ess.planning.visibility import sphere_directions
 class Decision:
     """What to do next, and why."""
 
-    action: str  # 'scan' (go to target and scan), 'return' (to the start), 'stop'
+    action: str  # 'scan' (go to target and scan), 'return' (to the start), 'end'
     reason: str
     target: tuple[float, float] | None = None
     gain: int = 0
     candidates: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (N, 2) world
     gains: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    compute_s: float = 0.0  # how long the decision took
 
 
 class NbsPlanner:

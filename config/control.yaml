@@ -1,0 +1,10 @@
+# The high-level controller (thesis §3.5.1, Fig. 3.8). Metres, seconds.
+reach_timeout_s: 60.0         # a goal not reached within this + per_m × its straight-line
+reach_timeout_per_m_s: 3.0    #   distance is given up (the thesis' "reaching timeout"); at
+                              #   1 m/s a path is rarely 2× the straight line: 3 s/m + 1 min
+on_reach_timeout: scan        # scan: where it stands (Fig. 3.8); skip: drop the SP, plan on
+stop_timeout_s: 5.0           # STUCK: the stop counts as done after this long without word
+checkpoint_spacing_m: 1.0     # a trajectory position is saved every metre driven ...
+checkpoints_kept: 20          # ... the last 20 of them (§3.5.1 "the last several")
+checkpoint_min_distance_m: 1.5  # a checkpoint this close to where it got stuck is no escape
+start_tolerance_m: 0.3        # an SP this close to the robot is where it stands: scan here

@@ -1,0 +1,52 @@
+"""Voxel downsampling of point clouds, for every stage that thins clouds.
+
+Downsampling (§2.4.2: "each new scan is uniformly downsampled") keeps one point per voxel,
+the centroid of the voxel's points or the first of them (which keeps a real measurement and
+lets attributes such as object ids follow by index). The voxels are a plain grid of edge
+`voxel` (floor(p / voxel)); they are not OctoMap's keys and need not be (ess.keys is).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def voxel_groups(points: np.ndarray, voxel: float) -> tuple[np.ndarray, np.ndarray]:
+    """(inverse (N,) voxel label of each point, first (V,) index of each voxel's first point)."""
+    if not voxel > 0:
+        raise ValueError(f"voxel must be > 0 m, got {voxel}")
+    keys = np.floor(np.asarray(points, np.float64) / voxel).astype(np.int64)
+    if len(keys) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    keys -= keys.min(axis=0)
+    span = keys.max(axis=0) + 1
+    if float(span[0]) * float(span[1]) * float(span[2]) < 2.0**62:  # one int64 per voxel
+        flat = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
+        _, first, inverse = np.unique(flat, return_index=True, return_inverse=True)
+    else:  # a huge extent at a tiny voxel: slower row-wise unique
+        _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    return inverse.ravel(), first
+
+
+def downsample(points: np.ndarray, voxel: float, method: str = "centroid",
+               return_index: bool = False):
+    """One point per voxel of edge `voxel`: the centroid of its points, or the first one.
+
+    Non-finite points are dropped first. return_index (method 'first' only): also the indices
+    of the kept points, to carry attributes along.
+    """
+    pts = np.asarray(points, np.float64).reshape(-1, 3)
+    finite = np.flatnonzero(np.isfinite(pts).all(axis=1))
+    pts = pts[finite]
+    inverse, first = voxel_groups(pts, voxel)
+    if method == "first":
+        out = pts[first]
+        return (out, finite[first]) if return_index else out
+    if method != "centroid":
+        raise ValueError(f"method must be 'centroid' or 'first', got {method!r}")
+    if return_index:
+        raise ValueError("return_index needs method='first' (a centroid is no input point)")
+    counts = np.bincount(inverse, minlength=len(first)).astype(np.float64)
+    sums = np.stack([np.bincount(inverse, weights=pts[:, i], minlength=len(first))
+                     for i in range(3)], axis=1)
+    return sums / counts[:, None]

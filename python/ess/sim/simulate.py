@@ -1,0 +1,34 @@
+"""`ess simulate` as one call: the PK plan on the prior, then the mission in the truth."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ess.config import Config
+from ess.errors import InputError
+from ess.planning.run_plan import run_plan
+from ess.sim.ground_truth import GroundTruth
+from ess.sim.mission import run_mission
+from ess.sim.operator_script import load_joy_script
+from ess.sim.sim_robot import Blocker
+
+
+def simulate(truth: Path, out: Path, config: Config, prior: Path | None, seed: int,
+             use_pk: bool = True, progress: bool = True, joy_script: Path | None = None,
+             blockers: list[Blocker] = ()) -> str:
+    """PK plan (config.planner.sps SPs) on the prior into out/plan unless not use_pk, then
+    a mission of at most config.nbs.max_sps scans in the truth; returns why it stopped.
+    joy_script: timed game-pad events (ess.sim.operator_script); blockers: obstacles the
+    navigation does not see."""
+    out = Path(out)
+    if out.exists() and any(out.iterdir()):
+        raise InputError("mission folder exists and is not empty (choose a new one)", path=out)
+    events = load_joy_script(joy_script) if joy_script is not None else None
+    world = GroundTruth.load(truth)
+    pk = []
+    if use_pk:
+        result = run_plan(prior or truth, out / "plan", config, start=world.start_xy,
+                          progress=progress)
+        pk = [(sp.x, sp.y) for sp in result.plan.scanning_positions]
+    return run_mission(world, out, config, pk, config.nbs.max_sps, seed, progress,
+                       joy_events=events, blockers=blockers)
