@@ -23,7 +23,14 @@ from pathlib import Path
 
 from common import DEFAULT_HALL, ROOT, ensure_sample_hall, write_json
 
-FIGURES = ("decision_median_s", "static_update_median_s", "mission_wall_s", "peak_rss_mb")
+FIGURES = ("decision_median_s", "static_update_median_s", "mission_wall_s", "wall_per_cloud_s",
+           "peak_rss_mb")
+
+
+def clouds_of(journal: Path) -> int | None:
+    """LiDAR clouds the mission took (its journal's stop line)."""
+    stops = [line for line in journal.read_text().splitlines() if '"event": "stop"' in line]
+    return json.loads(stops[-1]).get("clouds") if stops else None
 
 
 def mission(hall: Path, out: Path, pk_sps: int, sps: int) -> dict:
@@ -41,12 +48,14 @@ def mission(hall: Path, out: Path, pk_sps: int, sps: int) -> dict:
     decisions = [e["compute_s"] for e in events if e["event"] == "decision"]
     updates = [e["compute_s"] for e in events if e["event"] == "static_update"]
     last = read_rows(out / "coverage.csv")[-1]
+    clouds = clouds_of(out / "journal.jsonl")
     return {
         "scans": sum(e["event"] == "scan" for e in events), "stop_reason": reason,
         "decision_median_s": round(statistics.median(decisions), 3) if decisions else None,
         "decision_max_s": round(max(decisions), 3) if decisions else None,
         "static_update_median_s": round(statistics.median(updates), 3) if updates else None,
-        "mission_wall_s": round(wall, 1),
+        "mission_wall_s": round(wall, 1), "clouds": clouds,
+        "wall_per_cloud_s": round(wall / clouds, 4) if clouds else None,
         "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
         "S_tls": round(last.S_tls, 4), "SM_tls": round(last.SM_tls, 4),
     }
@@ -63,10 +72,13 @@ def baseline(checkout: Path, hall: Path, pk_sps: int, sps: int) -> dict:
                         str(out), "--hall", str(hall), "--pk-sps", str(pk_sps), "--sps",
                         str(sps)], check=True, cwd=checkout)
         result = json.loads(out.read_text())["factory_hall"]
-    csv = checkout / "build" / "bench" / "mission" / "coverage.csv"
-    if "S_tls" not in result and csv.is_file():  # older benchmarks did not report them
-        row = csv.read_text().splitlines()[-1].split(",")
+    folder = checkout / "build" / "bench" / "mission"
+    if "S_tls" not in result:  # older benchmarks did not report these: their mission folder
+        row = (folder / "coverage.csv").read_text().splitlines()[-1].split(",")
         result["S_tls"], result["SM_tls"] = round(float(row[5]), 4), round(float(row[6]), 4)
+    if "clouds" not in result:
+        result["clouds"] = clouds_of(folder / "journal.jsonl")
+        result["wall_per_cloud_s"] = round(result["mission_wall_s"] / result["clouds"], 4)
     return result
 
 
@@ -83,7 +95,8 @@ def main() -> int:
     result = mission(hall, ROOT / "build" / "bench" / "mission", args.pk_sps, args.sps)
     print(f"{result['scans']} scans ({result['stop_reason']}): decision median "
           f"{result['decision_median_s']} s, static update median "
-          f"{result['static_update_median_s']} s, mission {result['mission_wall_s']:.0f} s, "
+          f"{result['static_update_median_s']} s, mission {result['mission_wall_s']:.0f} s "
+          f"({result['clouds']} LiDAR clouds), "
           f"peak {result['peak_rss_mb']:.0f} MB, TLS S = {result['S_tls']:.3f}, "
           f"S_M = {result['SM_tls']:.3f}")
     report = {"factory_hall": result}
@@ -91,8 +104,8 @@ def main() -> int:
         old = baseline(args.baseline.resolve(), hall, args.pk_sps, args.sps)
         ratios = {k: round(result[k] / old[k], 3) for k in FIGURES if old.get(k)}
         report["baseline"], report["ratio_new_over_baseline"] = old, ratios
-        print(f"baseline ({args.baseline}): " + ", ".join(f"{k} {old.get(k)}" for k in
-                                                         (*FIGURES, "S_tls", "SM_tls")))
+        print(f"baseline ({args.baseline}): " + ", ".join(
+            f"{k} {old.get(k)}" for k in (*FIGURES, "clouds", "S_tls", "SM_tls")))
         print("new / baseline: " + ", ".join(f"{k} {v:.2f}" for k, v in ratios.items()))
         for k in ("S_tls", "SM_tls"):
             if k in old:

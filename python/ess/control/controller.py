@@ -72,7 +72,7 @@ class Controller:
         self.paused = False
         self.scans = 0
         self.checkpoints: deque = deque(maxlen=self.control.checkpoints_kept)
-        self._scan_phase = "PK"  # phase of the scan being taken
+        self.scan_phase = "PK"  # phase of the scan being taken
         self._interrupted: State | None = None  # what TELEOP interrupted
         self._entered = 0.0  # when the current state was entered
         self._deadline = math.inf  # reach timeout of the current goal
@@ -174,7 +174,7 @@ class Controller:
         extra = self.robot.scanner.start_scan((x, y, z)) or {}
         self._operator_a = False
         self.scans += 1
-        self._scan_phase = phase
+        self.scan_phase = phase
         self.journal.write("scan", index=self.scans, phase=phase, x=x, y=y, z=z,
                            gain=self.target.gain if self.target else 0, t=now, **extra)
         stats = self.phase.add_scan((x, y, z), prior=phase == "PK")

@@ -114,10 +114,9 @@ class SimMission:
         tls = compare_points(self.tls_voxels(), truth)
         static = compare(self.phase.static, truth)
         x, y = self.robot.body.xy
-        phase = "PK" if self.controller._scan_phase == "PK" else "NBS"
-        append_row(self.out / "coverage.csv",
-                   CoverageRow(len(self.phase.scans), phase, x, y, self.robot.now(), tls.S,
-                               tls.S_M, static.S, static.S_M))
+        row = CoverageRow(len(self.phase.scans), self.controller.scan_phase, x, y,
+                          self.robot.now(), tls.S, tls.S_M, static.S, static.S_M)
+        append_row(self.out / "coverage.csv", row)
 
     def tls_voxels(self) -> np.ndarray:
         """(M, 3) centres of the voxels the gathered TLS points fall in."""

@@ -95,8 +95,12 @@ class SimRobot:
         is (as a mapping stack would)."""
         points, origin = self.lidar_model.scan(self.truth, true_pose[:3], self.rng,
                                                reported_pose=believed[:3])
+        # Thinned here, once, to the voxel size the NBS phase thins to anyway (a centroid
+        # stays in its voxel, so the phase keeps these points as they are): a 230k-point
+        # cloud is sorted once, not twice, and lidar.ply holds what the model was built from.
+        points = downsample(points, self.truth.resolution)
         if self.lidar_ply is not None:
-            self.lidar_ply.append(downsample(points, self.truth.resolution))
+            self.lidar_ply.append(points)
         self._clouds.append(Cloud(points, np.r_[origin, believed[2]], t))
 
     def _cloud_here(self) -> None:
