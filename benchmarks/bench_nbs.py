@@ -92,6 +92,9 @@ def main() -> int:
     args = parser.parse_args()
 
     hall = ensure_sample_hall(Path(args.hall)).resolve()
+    # The baseline first: Linux keeps a process's peak RSS across exec, so a child started
+    # after this process's mission would report this process's peak as its own.
+    old = baseline(args.baseline.resolve(), hall, args.pk_sps, args.sps) if args.baseline else None
     result = mission(hall, ROOT / "build" / "bench" / "mission", args.pk_sps, args.sps)
     print(f"{result['scans']} scans ({result['stop_reason']}): decision median "
           f"{result['decision_median_s']} s, static update median "
@@ -100,8 +103,7 @@ def main() -> int:
           f"peak {result['peak_rss_mb']:.0f} MB, TLS S = {result['S_tls']:.3f}, "
           f"S_M = {result['SM_tls']:.3f}")
     report = {"factory_hall": result}
-    if args.baseline:
-        old = baseline(args.baseline.resolve(), hall, args.pk_sps, args.sps)
+    if old is not None:
         ratios = {k: round(result[k] / old[k], 3) for k in FIGURES if old.get(k)}
         report["baseline"], report["ratio_new_over_baseline"] = old, ratios
         print(f"baseline ({args.baseline}): " + ", ".join(
