@@ -98,10 +98,14 @@ class SimRobot:
         # Thinned here, once, to the voxel size the NBS phase thins to anyway (a centroid
         # stays in its voxel, so the phase keeps these points as they are): a 230k-point
         # cloud is sorted once, not twice, and lidar.ply holds what the model was built from.
-        points = downsample(points, self.truth.resolution)
+        # Points that are not finite pass on, as a driver would send them: the phase drops
+        # and counts them.
+        thinned = downsample(points, self.truth.resolution)
         if self.lidar_ply is not None:
-            self.lidar_ply.append(points)
-        self._clouds.append(Cloud(points, np.r_[origin, believed[2]], t))
+            self.lidar_ply.append(thinned)
+        bad = points[~np.isfinite(points).all(axis=1)]
+        self._clouds.append(Cloud(np.vstack([thinned, bad]) if len(bad) else thinned,
+                                  np.r_[origin, believed[2]], t))
 
     def _cloud_here(self) -> None:
         self._cloud(self.body.pose, self.pose(), self.body.t)
