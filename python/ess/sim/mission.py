@@ -80,9 +80,10 @@ class SimMission:
         limit = c.time_budget_s + OVERTIME_S
         while not c.done:
             self._score()
-            bar.n = c.scans
+            # What it does now; the bar redraws at its own pace (tqdm's mininterval).
             bar.set_postfix_str(f"{c.state.value.lower()}, t = {self.robot.now() / 60:.0f} min",
-                                refresh=True)
+                                refresh=False)
+            bar.update(c.scans - bar.n)
             # A state entered in the last step may already have its answer: ask again now.
             t = self.robot.now() if c.state is not before else min(self.robot.next_event(),
                                                                    c.next_deadline)
@@ -96,7 +97,7 @@ class SimMission:
             before = c.state
             c.step()
         self._score()
-        bar.n = c.scans
+        bar.update(c.scans - bar.n)
         bar.close()
         if reason is not None:
             self.journal.write("stop", reason=reason, scans=c.scans, t=self.robot.now(),
