@@ -235,3 +235,15 @@ def test_simulate_refuses_a_bad_joy_script_before_writing_anything(small_world, 
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert "joy.yaml" in r.stderr and "event 1.hold" in r.stderr and "unknown buttons" in r.stderr
     assert not out.exists()
+
+
+def test_low_gain_returns_to_the_start_and_asks_again_once(truth, tmp_path):
+    """§3.4.6 with after_return: continue — back at the start, one more decision, then end."""
+    reason, events = mission(truth, tmp_path, [START, FAR], max_sps=5,
+                             **{"nbs.gain_threshold": 10**9, "nbs.after_return": "continue"})
+    decisions = [e["action"] for e in events if e["event"] == "decision"]
+    assert decisions == ["return", "end"]
+    assert has(events, "SCANNING", "READY_TO_MOVE", "scan finished")
+    assert has(events, "MOVING", "END_OF_EXPERIMENT", "at the start; best gain")
+    assert has(events, "END_OF_EXPERIMENT", "IDLE", "at the start")
+    assert "below threshold" in reason and len(scans(events)) == 2
