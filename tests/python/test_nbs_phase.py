@@ -110,9 +110,8 @@ def test_next_scan_picks_the_best_gain_away_from_rejected_targets():
 def test_footprint_free_needs_known_free_space():
     p = phase()
     p.add_cloud(room_cloud(np.random.default_rng(6)), (2.0, 2.0, 0.7, 0.0))
-    assert p.footprint_free((4.0, 4.0))
-    assert not p.footprint_free((0.1, 4.0))  # at the wall
-    assert not p.footprint_free((20.0, 4.0))  # never seen
+    assert p.footprint_free([(4.0, 4.0), (0.1, 4.0), (20.0, 4.0)]).tolist() == [
+        True, False, False]  # free; at the wall; never seen
 
 
 def test_the_phase_imports_no_simulator():

@@ -23,7 +23,7 @@ from collections import deque
 from dataclasses import dataclass
 
 from ess.config import Config
-from ess.control.interfaces import NavStatus, Robot
+from ess.control.interfaces import NavStatus, RobotInterfaces
 from ess.control.teleop import JoyError, Teleop, TeleopCommand
 from ess.planning.nbs import NbsPhase
 
@@ -55,9 +55,9 @@ class Target:
 
 
 class Controller:
-    """Fig. 3.8 over a Robot (interfaces) and an NbsPhase; see the module doc."""
+    """Fig. 3.8 over a robot's interfaces and an NbsPhase; see the module doc."""
 
-    def __init__(self, robot: Robot, phase: NbsPhase, config: Config, journal,
+    def __init__(self, robot: RobotInterfaces, phase: NbsPhase, config: Config, journal,
                  pk_sps=(), max_sps: int | None = None, time_budget_s: float | None = None):
         self.robot, self.phase, self.config, self.journal = robot, phase, config, journal
         self.control = config.control
@@ -296,16 +296,16 @@ class Controller:
     def _choose_checkpoint(self) -> None:
         """The first safe checkpoint, newest first: far enough away, footprint known free."""
         here = self._here()
-        for xy in reversed(self.checkpoints):
-            if (xy in self._tried or
-                    math.dist(xy, here) < self.control.checkpoint_min_distance_m):
-                continue
-            if self.phase.footprint_free(xy):
-                self._tried.add(xy)
-                self.journal.write("checkpoint", x=xy[0], y=xy[1], t=self.robot.clock.now())
-                self._go(Target(*xy, "checkpoint"))
-                return
-        self.target = None
+        far = [xy for xy in reversed(self.checkpoints) if xy not in self._tried and
+               math.dist(xy, here) >= self.control.checkpoint_min_distance_m]
+        safe = [xy for xy, ok in zip(far, self.phase.footprint_free(far)) if ok] if far else []
+        if not safe:
+            self.target = None
+            return
+        xy = safe[0]
+        self._tried.add(xy)
+        self.journal.write("checkpoint", x=xy[0], y=xy[1], t=self.robot.clock.now())
+        self._go(Target(*xy, "checkpoint"))
 
     def _stopped(self, now: float) -> None:
         if self.target is None:

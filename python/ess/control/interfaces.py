@@ -1,6 +1,6 @@
 """What the mission needs from the world, as small interfaces (§3.5).
 
-The controller only talks to these; the simulator (ess.sim.robot_world) and the ROS 2 node
+The controller only talks to these; the simulator (ess.sim.sim_robot) and the ROS 2 node
 (ess.ros) each implement them. All of them are polled: the controller never blocks, so a
 ROS executor or the simulator's clock can drive it one `step()` at a time.
 
@@ -103,7 +103,7 @@ class OperatorInput(Protocol):
 
 
 @dataclass
-class Robot:
+class RobotInterfaces:
     """Everything the controller talks to, in one place."""
 
     navigation: Navigation

@@ -4,7 +4,8 @@ ground_truth.GroundTruth is the world as the models see it; lidar and tls cast i
 drives its 2D grid, clouds writes what they measure, mission runs it all.
 """
 
-from ess.sim.clouds import NO_OBJECT, PlyWriter, downsample
+from ess.pointcloud import downsample
+from ess.sim.clouds import NO_OBJECT, PlyWriter
 from ess.sim.density import estimate_density
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.lidar import LidarModel, LidarScan

@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ess.pointcloud import downsample, voxel_groups  # noqa: F401  (the simulator's thinning)
 from ess.world.reference import PLY_DTYPE
 
 NO_OBJECT = np.iinfo(np.int32).min  # object id of a point that belongs to no known object

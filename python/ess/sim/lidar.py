@@ -17,7 +17,6 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from ess.config import ScannerConfig
-from ess.sim.clouds import downsample  # noqa: F401  (re-exported: LiDAR clouds are thinned)
 
 if TYPE_CHECKING:
     from ess.sim.ground_truth import GroundTruth

@@ -17,7 +17,7 @@ import numpy as np
 from tqdm import tqdm
 
 from ess.config import Config, save_config
-from ess.control import Controller, Teleop
+from ess.control import Controller, RobotInterfaces, Teleop
 from ess.evaluation.coverage import CoverageRow, append_row, plot_coverage, read_rows
 from ess.evaluation.similarity import compare, compare_points
 from ess.fileio import atomic_path
@@ -64,11 +64,10 @@ class SimMission:
                                      pk_sps, total_sps)
         self._scored = (0, 0)  # (scans, static updates) of the last coverage row
 
-    def _interfaces(self):
-        from ess.control import Robot
-
-        r = self.robot
-        return Robot(navigation=r, scanner=r, lidar=r, localisation=r, clock=r, operator=r)
+    def _interfaces(self) -> RobotInterfaces:
+        r = self.robot  # the simulated robot plays every part
+        return RobotInterfaces(navigation=r, scanner=r, lidar=r, localisation=r, clock=r,
+                               operator=r)
 
     # --- the loop ------------------------------------------------------------------------
     def run(self) -> str:

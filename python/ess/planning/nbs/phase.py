@@ -146,12 +146,15 @@ class NbsPhase:
         """A target the robot could not reach: no candidate near it again."""
         self.planner.rejected.append((float(target[0]), float(target[1])))
 
-    def footprint_free(self, xy) -> bool:
-        """Whether the robot's footprint at xy is known free in the dynamic model (a safe
-        place to go back to, §3.5.1)."""
+    def footprint_free(self, xy) -> np.ndarray:
+        """(N,) bool: whether the robot's footprint at each of the (N, 2) positions is known
+        free in the dynamic model (a safe place to go back to, §3.5.1). One grid for all."""
         grid = self.planner.footprint_grid(self.dynamic_model())
-        cell = grid.world_to_cell(np.asarray(xy, np.float64).reshape(1, 2))
-        return bool(grid.contains(cell)[0] and grid.data[cell[0, 1], cell[0, 0]] == FREE)
+        cells = grid.world_to_cell(np.asarray(xy, np.float64).reshape(-1, 2))
+        inside = grid.contains(cells)
+        free = np.zeros(len(cells), bool)
+        free[inside] = grid.data[cells[inside, 1], cells[inside, 0]] == FREE
+        return free
 
     def dynamic_model(self) -> OccupancyMap:
         """The dynamic model, its inner nodes brought up to date for reading."""
