@@ -8,3 +8,9 @@ checkpoint_spacing_m: 1.0     # a trajectory position is saved every metre drive
 checkpoints_kept: 20          # ... the last 20 of them (§3.5.1 "the last several")
 checkpoint_min_distance_m: 1.5  # a checkpoint this close to where it got stuck is no escape
 start_tolerance_m: 0.3        # an SP this close to the robot is where it stands: scan here
+# The navigation's feedback (Nav2 NavigateToPose: distance remaining, recoveries) as a
+# second stuck detector, for a stack that keeps trying without ever reporting failure.
+progress_timeout_s: 30.0      # distance remaining not down by progress_min_m for this long
+progress_min_m: 0.5           #   = stuck (Nav2's own progress checker gives up after 10 s)
+max_recoveries: 4             # more recoveries than this = stuck: backtracking to a known
+                              #   free checkpoint beats Nav2's 6 retries in a cluttered hall

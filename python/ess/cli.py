@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ess import __version__
 from ess.errors import InputError
+from ess.ros import commands as ros_commands
 
 # Reference cloud density of the demo hall: 400 points/m² (one per 5 × 5 cm) keeps the folder
 # near 50 MB; `ess world build --density 10000` gives the thesis' 1 point/cm².
@@ -108,6 +109,8 @@ def _parser() -> argparse.ArgumentParser:
     project.add_argument("map", type=Path, help="world folder or .bt/.ot map")
     project.add_argument("-o", "--output", type=Path, required=True, help="NAME.yaml")
     project.add_argument("--floor-z", type=float, help="floor height (default: detected)")
+
+    ros_commands.add_parsers(sub, _positive)
 
     demo = sub.add_parser("demo", help="build the bundled sample hall and run a whole mission "
                                        "in it (15 PK + 25 NBS scans)")
@@ -297,6 +300,7 @@ COMMANDS = {
     ("map", "info"): _cmd_map_info,
     ("map", "project"): _cmd_map_project,
     ("demo", None): _cmd_demo,
+    **ros_commands.COMMANDS,
 }
 
 

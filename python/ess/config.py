@@ -8,6 +8,7 @@ import dataclasses
 import itertools
 import math
 import operator
+import re
 import types
 import typing
 from collections.abc import Mapping
@@ -146,6 +147,9 @@ class ControlConfig:
     checkpoints_kept: int = _rule(ge=1)
     checkpoint_min_distance_m: float = _rule(ge=0)
     start_tolerance_m: float = _rule(ge=0)
+    progress_timeout_s: float = _rule(gt=0)
+    progress_min_m: float = _rule(ge=0)
+    max_recoveries: int = _rule(ge=0)
 
 
 @dataclass(frozen=True)
@@ -170,6 +174,45 @@ class TeleopConfig:
 
 
 @dataclass(frozen=True)
+class RosConfig:
+    """Topics, frames and QoS of the ROS 2 node (config/ros.yaml has every value's reason)."""
+
+    map_frame: str
+    lidar_topic: str
+    lidar_reliability: Literal["best_effort", "reliable"]
+    lidar_depth: int = _rule(ge=1)
+    lidar_offset_x_m: float
+    lidar_offset_y_m: float
+    lidar_offset_z_m: float | None
+    lidar_offset_yaw_deg: float
+    lidar_min_range_m: float = _rule(ge=0)
+    cloud_min_travel_m: float = _rule(ge=0)
+    cloud_min_turn_deg: float = _rule(ge=0)
+    pose_topic: str
+    pose_type: Literal["pose_with_covariance", "odometry"]
+    pose_gap_s: float = _rule(gt=0)
+    pending_clouds: int = _rule(ge=1)
+    joy_topic: str
+    cmd_vel_topic: str
+    navigate_action: str
+    clear_costmap_service: str
+    goal_response_timeout_s: float = _rule(gt=0)
+    scan_done_service: str
+    scan_time_s: float | None = _rule(gt=0)
+    state_topic: str
+    events_topic: str
+    markers_topic: str
+    path_topic: str
+    grid_topic: str
+    dynamic_model_topic: str
+    static_model_topic: str
+    model_period_s: float = _rule(gt=0)
+    service_prefix: str
+    step_rate_hz: float = _rule(gt=0)
+    clock_rate_hz: float = _rule(gt=0)
+
+
+@dataclass(frozen=True)
 class Config:
     planner: PlannerConfig
     robot: RobotConfig
@@ -178,13 +221,17 @@ class Config:
     nbs: NbsConfig
     control: ControlConfig
     teleop: TeleopConfig
+    ros: RosConfig
 
 
 SECTIONS = {"planner": PlannerConfig, "robot": RobotConfig, "nbs": NbsConfig, "tls": ScannerConfig,
-            "lidar": ScannerConfig, "control": ControlConfig, "teleop": TeleopConfig}
+            "lidar": ScannerConfig, "control": ControlConfig, "teleop": TeleopConfig,
+            "ros": RosConfig}
 _ORDERED = {ScannerConfig: [("min_range_m", "max_range_m"), ("v_min_deg", "v_max_deg")]}
 _LIMITS = {"gt": (operator.gt, ">"), "ge": (operator.ge, ">="), "le": (operator.le, "<=")}
 _CLI = "command line"
+_ROS_NAME = re.compile(r"/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
+_ROS_NAMED = ("_topic", "_service", "_action", "_prefix", "_frame")
 
 
 def _keys(section: str) -> list[str]:
@@ -252,6 +299,10 @@ def _build(section: str, values: dict, sources: dict) -> Any:
         checks.append((f"{want} (or 'auto') with dims {kw['dims']}", kw["visibility"] == "auto"
                        or (kw["dims"] == 2) == (kw["visibility"] == "2d"),
                        repr(kw["visibility"]), ("dims", "visibility")))
+    if cls is RosConfig:  # a name rclpy would refuse only at start-up, named now
+        checks += [("a ROS name (letters, digits, _ and /, not starting with a digit)",
+                    bool(_ROS_NAME.fullmatch(kw[f.name])), repr(kw[f.name]), (f.name,))
+                   for f in fields(cls) if f.name.endswith(_ROS_NAMED)]
     for expected, ok, got, keys in checks:
         if not ok:  # blame the key that was set last: that is the one the user just changed
             key = max(keys, key=lambda k: sources[k][1])
@@ -328,7 +379,7 @@ def load_config(path: str | Path | None = None, overrides: Mapping | None = None
     if not isinstance(scanners, dict) or not isinstance(scanners.get("presets"), dict):
         raise InputError("expected a mapping with 'presets', 'tls', 'lidar'", path=scanners_path)
     layers = _Layers(scanners["presets"], scanners_path)
-    for section in ("planner", "robot", "nbs", "control", "teleop"):
+    for section in ("planner", "robot", "nbs", "control", "teleop", "ros"):
         layers.section(section, _read_yaml(config_path(f"{section}.yaml")),
                        config_path(f"{section}.yaml"))
     for section in ("tls", "lidar"):

@@ -44,7 +44,7 @@ def test_defaults_load_and_follow_the_thesis():
 
 def test_every_bundled_value_has_a_comment():
     for name in ("planner.yaml", "robot.yaml", "scanners.yaml", "nbs.yaml", "control.yaml",
-                 "teleop.yaml"):
+                 "teleop.yaml", "ros.yaml"):
         for line in config_path(name).read_text().splitlines():
             code = line.split("#")[0]
             if ":" in code and code.split(":", 1)[1].strip() != "":
@@ -154,9 +154,22 @@ def test_config_to_dict_round_trips_through_yaml(tmp_path):
     c = load_config(overrides={"planner.sps": 7, "planner.z_band": [0.2, 1.1], "tls": "BLK360-0.11",
                                "planner.floor_z": -0.3, "robot.inflation_radius_m": 0.8})
     d = config_to_dict(c)
-    assert set(d) == {"planner", "robot", "nbs", "tls", "lidar", "control", "teleop"}
+    assert set(d) == {"planner", "robot", "nbs", "tls", "lidar", "control", "teleop", "ros"}
     assert d["planner"]["z_band"] == [0.2, 1.1]
     assert yaml.safe_load(yaml.safe_dump(d)) == d
     path = save_config(c, tmp_path / "mission" / "config.yaml")
     assert load_config(path) == c
     assert sorted(p.name for p in path.parent.iterdir()) == ["config.yaml"]  # no temp left
+
+
+@pytest.mark.parametrize("name", ["ouster points", "/ess//state", "/ess/", "1points", ""])
+def test_a_ros_name_that_ros_refuses_is_named(tmp_path, name):
+    with pytest.raises(InputError, match="ros.lidar_topic"):
+        load_config(write(tmp_path, f"ros: {{lidar_topic: '{name}'}}\n"))
+
+
+def test_ros_defaults_follow_nav2_and_the_ouster_driver():
+    ros = load_config().ros
+    assert ros.navigate_action == "/navigate_to_pose"
+    assert ros.clear_costmap_service == "/local_costmap/clear_entirely_local_costmap"
+    assert ros.lidar_reliability == "best_effort"  # the Ouster driver publishes best effort

@@ -80,6 +80,8 @@ class Controller:
         self._operator_a = False
         self._joy_error: str | None = None
         self._tried: set[tuple[float, float]] = set()  # checkpoints tried since the last stuck
+        self._held = False  # paused by a service call: held as LT holds it
+        self._progress = (math.inf, 0.0)  # (least distance remaining, when it was reached)
 
     # --- running --------------------------------------------------------------------------
     @property
@@ -154,6 +156,7 @@ class Controller:
         self._deadline = (self.robot.clock.now() + self.control.reach_timeout_s +
                           self.control.reach_timeout_per_m_s * math.dist(here, target.xy))
         self.robot.navigation.send_goal(target.x, target.y)
+        self._progress = (math.inf, self.robot.clock.now())
         self.journal.write("goal", x=target.x, y=target.y, kind=target.kind,
                            t=self.robot.clock.now())
 
@@ -175,8 +178,10 @@ class Controller:
         self._operator_a = False
         self.scans += 1
         self.scan_phase = phase
+        # clouds: how many the models were built from, so a replay can interleave them
         self.journal.write("scan", index=self.scans, phase=phase, x=x, y=y, z=z,
-                           gain=self.target.gain if self.target else 0, t=now, **extra)
+                           gain=self.target.gain if self.target else 0, t=now,
+                           clouds=self.phase.clouds, **extra)
         stats = self.phase.add_scan((x, y, z), prior=phase == "PK")
         if stats:
             self.journal.write("static_update", t=now, **stats)
@@ -205,6 +210,7 @@ class Controller:
         d = self.phase.next_scan()
         self.journal.write("decision", action=d.action, reason=d.reason, gain=d.gain,
                            candidates=len(d.candidates), compute_s=d.compute_s, t=now,
+                           clouds=self.phase.clouds,
                            **({"x": d.target[0], "y": d.target[1]} if d.target else {}))
         if d.action == "scan":
             return Target(*d.target, "nbs", d.gain)
@@ -261,8 +267,27 @@ class Controller:
         elif status in (NavStatus.FAILED, NavStatus.REJECTED, NavStatus.IDLE):
             self._lost_target()
             self._enter(State.STUCK, "robot stuck reported")
+        elif self._no_progress(now):
+            self._lost_target()
+            self._enter(State.STUCK, self._no_progress(now))
         elif now >= self._deadline:
             self._timed_out(now)
+
+    def _no_progress(self, now: float) -> str | None:
+        """Why the navigation's feedback says it is stuck, or None (§3.5.1 "robot stuck";
+        a stack that keeps trying without moving closer never reports it itself)."""
+        progress = self.robot.navigation.progress()
+        if progress.recoveries > self.control.max_recoveries:
+            return f"{progress.recoveries} recoveries"
+        best, since = self._progress
+        remaining = progress.distance_remaining_m
+        if not math.isfinite(remaining):  # no feedback is no news, not "no progress"
+            self._progress = (best, now)
+        elif remaining < best - self.control.progress_min_m:
+            self._progress = (remaining, now)
+        elif now - since >= self.control.progress_timeout_s:
+            return f"no progress for {self.control.progress_timeout_s:.0f} s"
+        return None
 
     def _phase_of(self, target: Target | None) -> str:
         if target is not None and target.kind in ("pk", "nbs"):
@@ -286,6 +311,8 @@ class Controller:
         """An SP the robot could not reach: the NBS phase avoids it from now on."""
         if self.target is not None and self.target.kind == "nbs":
             self.phase.reject(self.target.xy)
+            self.journal.write("rejected", x=self.target.x, y=self.target.y,
+                               t=self.robot.clock.now())
 
     # --- recovery -------------------------------------------------------------------------
     def _stuck(self, now: float) -> None:
@@ -328,6 +355,8 @@ class Controller:
             self._enter(State.SCANNING, "safe target reached")
         elif status in (NavStatus.FAILED, NavStatus.REJECTED, NavStatus.IDLE):
             self._enter(State.STUCK, "robot stuck reported on the way back")
+        elif self._no_progress(now):
+            self._enter(State.STUCK, self._no_progress(now) + " on the way back")
         elif now >= self._deadline:
             self.robot.navigation.cancel()
             self._tried.clear()
@@ -369,15 +398,16 @@ class Controller:
                 self._joy_error = str(err)
             return
         nav = self.robot.navigation
-        if command.manual and self.state is not State.TELEOP:
+        if (command.manual or self._held) and self.state is not State.TELEOP:
             nav.cancel()
             self._interrupted = self.state
             self._teleop_since = now
             self._enter(State.TELEOP, "LT held: stop" if command.stop_held else
-                        "bumper held: manual drive")
+                        "bumper held: manual drive" if command.manual else
+                        "pause requested: stop")
         if self.state is State.TELEOP:
             nav.drive(*(command.drive or (0.0, 0.0)))
-            if command.released:
+            if not (command.manual or self._held):
                 nav.drive(0.0, 0.0)
                 self._resume_after_teleop(now)
         self._buttons(now, command)
@@ -409,13 +439,7 @@ class Controller:
             elif button == "b" and self.state is State.IDLE:
                 self._resume(now)
             elif button == "x" and self.state not in (State.IDLE, State.END_OF_EXPERIMENT):
-                self.robot.navigation.cancel()
-                if self.state is State.SCANNING:
-                    pass  # the planned next SP waits for the resume
-                elif self.target is not None and self.target.kind in ("pk", "nbs", "return"):
-                    self.next_target = self.target
-                self.paused = True
-                self._enter(State.END_OF_EXPERIMENT, "operator: X (home and pause)")
+                self._home_and_pause("operator: X (home and pause)")
             elif button == "y" and self.state in (State.READY_TO_MOVE, State.MOVING,
                                                   State.STUCK, State.STOPPED,
                                                   State.GOING_BACK):
@@ -423,6 +447,45 @@ class Controller:
                 phase = self._phase_of(self.target)
                 self.target = Target(*self._here(), "operator")
                 self._enter(State.SCANNING, "operator: Y (scan here)", phase=phase)
+
+    def _home_and_pause(self, cause: str) -> None:
+        self.robot.navigation.cancel()
+        if self.state is State.SCANNING:
+            pass  # the planned next SP waits for the resume
+        elif self.target is not None and self.target.kind in ("pk", "nbs", "return"):
+            self.next_target = self.target
+        self.paused = True
+        self._enter(State.END_OF_EXPERIMENT, cause)
+
+    # --- the node's services (the same as the buttons, for a remote operator) ------------
+    def pause(self) -> str:
+        """Stop where it stands and hold, as LT held does, until resume()."""
+        self._held = True
+        self.journal.write("service", name="pause", state=self.state.value,
+                           t=self.robot.clock.now())
+        return "holding" if self.state is not State.IDLE else "idle"
+
+    def resume(self) -> str:
+        """Release a pause(); in IDLE after X or go_home(), start again (as B does)."""
+        now = self.robot.clock.now()
+        self.journal.write("service", name="resume", state=self.state.value, t=now)
+        if self._held:
+            self._held = False  # the next step() leaves TELEOP
+            return "released"
+        if self.state is State.IDLE:
+            paused = self.paused
+            self._resume(now)
+            return "resumed" if paused else "the experiment is over"
+        return f"nothing to resume in {self.state.value}"
+
+    def go_home(self) -> str:
+        """Go to the start and pause there, as X does."""
+        self.journal.write("service", name="go_home", state=self.state.value,
+                           t=self.robot.clock.now())
+        if self.state in (State.IDLE, State.END_OF_EXPERIMENT, State.TELEOP):
+            return f"not in {self.state.value}"
+        self._home_and_pause("service: go home and pause")
+        return "going home"
 
     def _resume(self, now: float) -> None:
         if not self.paused:

@@ -72,6 +72,7 @@ class Cloud:
     points: np.ndarray  # (N, 3)
     sensor_pose: np.ndarray  # (4,)
     t: float = 0.0
+    stamp_ns: int = 0  # the message's own time stamp (ROS), 0 when there is none
 
 
 class CloudSource(Protocol):

@@ -20,9 +20,9 @@ from ess.config import Config, save_config
 from ess.control import Controller, RobotInterfaces, Teleop
 from ess.evaluation.coverage import CoverageRow, append_row, plot_coverage, read_rows
 from ess.evaluation.similarity import compare, compare_points
-from ess.fileio import atomic_path
 from ess.journal import Journal, read_journal
 from ess.keys import centre, unpack_keys
+from ess.mission_files import write_models, write_trajectory
 from ess.planning.nbs import NbsPhase
 from ess.sim.clouds import PlyWriter
 from ess.sim.ground_truth import GroundTruth
@@ -124,15 +124,11 @@ class SimMission:
 
     # --- output --------------------------------------------------------------------------
     def finish(self) -> None:
-        self.phase.static.write(self.out / "static.bt")
-        self.phase.dynamic_model().write(self.out / "dynamic.bt")
+        write_models(self.phase, self.out)
         self.robot.tls_ply.close()
         self.robot.lidar_ply.close()
         trajectory = self.robot.trajectory
-        with atomic_path(self.out / "trajectory.csv") as tmp:
-            rows = ["t,x,y,yaw"] + [f"{t:.2f},{x:.3f},{y:.3f},{yaw:.4f}"
-                                    for t, x, y, yaw in trajectory]
-            tmp.write_text("\n".join(rows) + "\n")
+        write_trajectory(trajectory, self.out / "trajectory.csv")
         csv = self.out / "coverage.csv"
         rows = read_rows(csv) if csv.is_file() else []
         plot_coverage(rows, self.out / "coverage.png", title=f"{self.truth.name}: similarity")

@@ -73,14 +73,27 @@ class SimRobot:
         self._velocity = (0.0, 0.0)
         self._teleop_since_cloud = 0.0
         self._scan_end = -math.inf
-        self._cloud_here()  # the LiDAR runs from the start
+        self.cloud_here()  # the LiDAR runs from the start
 
     # --- Clock, PoseSource, OperatorInput --------------------------------------------------
     def now(self) -> float:
         return self.body.t
 
     def pose(self) -> np.ndarray:
-        return self.body.estimate(np.r_[self.body.pose, self.body.t][None])[0, :3]
+        return self.body.estimate(np.r_[self.true_pose(), self.body.t][None])[0, :3]
+
+    def true_pose(self) -> np.ndarray:
+        """(x, y, yaw) where the robot truly is now, on the drive being played too."""
+        if self._drive is None:
+            return self.body.pose.copy()
+        return self._drive_pose(self.body.t)
+
+    def _drive_pose(self, t: float) -> np.ndarray:
+        poses = self._drive.poses
+        x = float(np.interp(t, poses[:, 3], poses[:, 0]))
+        y = float(np.interp(t, poses[:, 3], poses[:, 1]))
+        i = min(int(np.searchsorted(poses[:, 3], t, side="right")), len(poses) - 1)
+        return np.array([x, y, poses[i, 2]])
 
     def joy(self) -> Joy | None:
         return None if self.operator is None else self.operator.joy()
@@ -107,7 +120,7 @@ class SimRobot:
         self._clouds.append(Cloud(np.vstack([thinned, bad]) if len(bad) else thinned,
                                   np.r_[origin, believed[2]], t))
 
-    def _cloud_here(self) -> None:
+    def cloud_here(self) -> None:
         self._cloud(self.body.pose, self.pose(), self.body.t)
 
     # --- Scanner -------------------------------------------------------------------------
@@ -211,7 +224,7 @@ class SimRobot:
         self._velocity = (float(linear_m_s), float(angular_rad_s))
         if stopping and self._teleop_since_cloud > 0:  # where it stopped, the LiDAR sees
             self._teleop_since_cloud = 0.0
-            self._cloud_here()
+            self.cloud_here()
 
     def clear_local_map(self) -> None:
         self.cleared_maps += 1  # the simulated stack plans on the truth: nothing to clear
@@ -222,15 +235,13 @@ class SimRobot:
             return
         drive, t = self._drive, self.body.t
         poses = drive.poses
-        x = float(np.interp(t, poses[:, 3], poses[:, 0]))
-        y = float(np.interp(t, poses[:, 3], poses[:, 1]))
-        i = min(int(np.searchsorted(poses[:, 3], t, side="right")), len(poses) - 1)
         self.body.odometer_m += float(np.interp(t, poses[:, 3], self._drive_s))
-        self.body.pose = np.array([x, y, poses[i, 2]])
+        self.body.pose = self._drive_pose(t)
+        x, y, yaw = self.body.pose
         self.trajectory += [(p[3], p[0], p[1], p[2]) for p in poses[1:] if p[3] < t]
-        self.trajectory.append((t, x, y, float(poses[i, 2])))
+        self.trajectory.append((t, x, y, float(yaw)))
         self._drive = None
-        self._cloud_here()
+        self.cloud_here()
 
     # --- the simulation ------------------------------------------------------------------
     def next_event(self) -> float:
@@ -295,4 +306,4 @@ class SimRobot:
             self.trajectory.append((self.body.t, x, y, yaw_new))
             if self._teleop_since_cloud >= spacing:
                 self._teleop_since_cloud = 0.0
-                self._cloud_here()
+                self.cloud_here()

@@ -1,0 +1,243 @@
+"""`ess robot`: a whole mission on a real (or simulated) robot through ROS 2.
+
+The thin loop of the robot, as ess.sim.mission is of the simulator: it waits for the pose,
+plans the PK phase from where the robot stands, then runs the controller (ess.control) over
+the NBS phase (ess.planning.nbs) with the node's interfaces (ess.ros.node, ess.ros.navigation)
+until the experiment is over and the robot stands at the start, or a signal stops it. It
+writes the mission folder of `ess simulate`: config.yaml, journal.jsonl, plan/, static.bt,
+dynamic.bt, trajectory.csv (believed poses), lidar.ply (the clouds used) and mission.png.
+There is no tls.ply: the TLS's data stay on the scanner (no link to it, as in the thesis).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from ess.config import Config, config_to_dict, save_config
+from ess.control import Controller, RobotInterfaces
+from ess.errors import InputError
+from ess.journal import read_journal
+from ess.mission_files import write_models, write_trajectory
+from ess.planning.nbs import NbsPhase
+from ess.planning.prior import load_prior
+from ess.planning.run_plan import run_plan
+from ess.ros.env import require_rclpy
+from ess.ros.stop_signals import StopSignals
+from ess.sim.clouds import PlyWriter
+from ess.sim.mission_plot import plot_mission
+
+STOP_GRACE_S = 1.0  # after a signal: time for the cancel and the zero Twist to go out
+
+
+class _UsedClouds:
+    """The node's CloudSource, writing each used cloud to lidar.ply as it passes; the first
+    one's stamp goes into the journal (a replay starts there: the clouds before it never
+    reached the node)."""
+
+    def __init__(self, node, ply: PlyWriter, journal):
+        self.node, self.ply, self.journal = node, ply, journal
+        self.first = True
+
+    def clouds(self):
+        out = self.node.clouds()
+        for cloud in out:
+            if self.first:
+                self.first = False
+                self.journal.write("first_cloud", stamp_ns=cloud.stamp_ns, t=cloud.t)
+            self.ply.append(cloud.points)
+        return out
+
+
+def _spin_until(executor, done, timeout_s: float, signals: StopSignals) -> bool:
+    end = time.monotonic() + timeout_s
+    while not done():
+        if signals.caught or time.monotonic() > end:
+            return False
+        executor.spin_once(timeout_sec=0.05)
+    return True
+
+
+def run_robot(prior_path: Path, out: Path, config: Config, seed: int = 0,
+              pk_sps: int | None = None, max_sps: int | None = None,
+              use_sim_time: bool = False, wait_s: float = 60.0, record: Path | None = None,
+              progress: bool = True) -> str:
+    """Runs one mission into `out` (new or empty); returns why it stopped."""
+    out = Path(out)
+    if out.exists() and any(out.iterdir()):
+        raise InputError("mission folder exists and is not empty (choose a new one)", path=out)
+    prior = load_prior(prior_path, floor_z=config.planner.floor_z,
+                       z_band=tuple(config.planner.z_band))
+    rclpy = require_rclpy()
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    from ess.ros.navigation import Nav2Navigation
+    from ess.ros.node import EssNode, PublishingJournal
+
+    out.mkdir(parents=True, exist_ok=True)
+    save_config(config, out / "config.yaml")
+    signals = StopSignals()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = EssNode(config, use_sim_time=use_sim_time)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    nav = Nav2Navigation(node, config)
+    recorder = None
+    try:
+        if record is not None:
+            recorder = node.record(record)
+        if not _spin_until(executor, lambda: node.intake.poses.latest() is not None and
+                           node.ros_now_ns() > 0, wait_s, signals):
+            if signals.caught:
+                return f"stopped by {signals.caught} before the mission started"
+            raise InputError(f"no pose within {wait_s:g} s (is the localisation running, "
+                             f"and sim time on /clock with --sim-time?)",
+                             path=f"topic {config.ros.pose_topic}", field=config.ros.pose_type)
+        journal = PublishingJournal(out / "journal.jsonl", node.events_pub)
+        node.journal = nav.journal = journal
+        x, y, _ = node.pose()
+        journal.write("setup", seed=seed, prior=str(prior_path), resolution=prior.resolution,
+                      floor_z=prior.floor_z, start=[x, y], config=config_to_dict(config))
+        mission = RobotMission(node, nav, executor, config, journal, out, prior, seed)
+        return mission.run(prior_path, pk_sps, max_sps, signals, progress)
+    finally:
+        signals.restore()
+        if recorder is not None:
+            recorder.close()
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+class RobotMission:
+    """The controller over the node, ticked by the executor; outputs at the end."""
+
+    def __init__(self, node, nav, executor, config: Config, journal, out: Path, prior,
+                 seed: int):
+        self.node, self.nav, self.executor = node, nav, executor
+        self.config, self.journal, self.out, self.prior = config, journal, out, prior
+        self.rng = np.random.default_rng(seed)
+        self.lidar_ply = PlyWriter(out / "lidar.ply", comment="ESS LiDAR clouds used")
+        self.controller = None
+        self._state = None
+        self._scans = 0
+        self._models_at = -math.inf
+
+    def run(self, prior_path, pk_sps, max_sps, signals: StopSignals, progress: bool) -> str:
+        node, config = self.node, self.config
+        start = tuple(node.pose()[:2])
+        pk = []
+        sps = config.planner.sps if pk_sps is None else pk_sps
+        if sps > 0:
+            from dataclasses import replace
+
+            cfg = replace(config, planner=replace(config.planner, sps=sps))
+            result = run_plan(prior_path, self.out / "plan", cfg, start=start,
+                              progress=progress)
+            pk = [(sp.x, sp.y) for sp in result.plan.scanning_positions]
+        self.planned = list(pk)
+        phase = NbsPhase(config, self.prior.resolution, self.prior.floor_z, start, self.rng)
+        lidar = _UsedClouds(node, self.lidar_ply, self.journal)
+        robot = RobotInterfaces(navigation=self.nav, scanner=node, lidar=lidar,
+                                localisation=node, clock=node, operator=node)
+        c = self.controller = Controller(robot, phase, config, self.journal, pk, max_sps)
+        node.controller = c
+        self._publish_plan()
+        bar = tqdm(total=c.max_sps, desc="mission", unit="scan", disable=not progress)
+        reason = None
+        try:
+            _spin_until(self.executor, lambda: False, 0.2, signals)  # the clock after planning
+            node.t0_ns = node.ros_now_ns()  # mission time 0: the first scan starts now
+            c.start()
+            node.create_timer(1.0 / config.ros.step_rate_hz, self._tick,
+                              clock=node._steady)
+            while not c.done:
+                if signals.caught:
+                    reason = self._stop(f"stopped by {signals.caught}")
+                    break
+                self.executor.spin_once(timeout_sec=0.05)
+                bar.set_postfix_str(f"{c.state.value.lower()}, t = {node.now() / 60:.0f} min",
+                                    refresh=False)
+                bar.update(c.scans - bar.n)
+        finally:
+            bar.close()
+            self._finish()
+        return reason or c.over
+
+    # --- every tick ----------------------------------------------------------------------
+    def _tick(self) -> None:
+        c = self.controller
+        if c.done:
+            return
+        c.step()
+        if c.state is not self._state:
+            self._state = c.state
+            self.node.publish_state(c.state.value)
+        if c.scans != self._scans:
+            self._scans = c.scans
+            self._publish_sps()
+        if self.node.now() - self._models_at >= self.config.ros.model_period_s:
+            self._models_at = self.node.now()
+            self._publish_models()
+
+    def _stop(self, reason: str) -> str:
+        """Stop the robot where it is, let the cancel go out, and say why in the journal."""
+        self.nav.cancel()
+        end = time.monotonic() + STOP_GRACE_S
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.05)
+        c = self.controller
+        self.journal.write("stop", reason=reason, scans=c.scans, t=self.node.now(),
+                           clouds=c.phase.clouds, state=c.state.value)
+        self.node.publish_state("STOPPED_BY_SIGNAL")
+        return reason
+
+    # --- telling -------------------------------------------------------------------------
+    def _publish_plan(self) -> None:
+        from ess.ros.messages import occupancy_grid, sp_path
+
+        node, frame = self.node, self.config.ros.map_frame
+        stamp = node.get_clock().now().to_msg()
+        z = self.prior.floor_z
+        node.latched_publish("grid", occupancy_grid(self.prior.grid, frame, stamp, z))
+        node.latched_publish("path", sp_path(self.planned, frame, stamp, z))
+        self._publish_sps()
+
+    def _publish_sps(self) -> None:
+        from ess.ros.messages import sp_markers
+
+        events = read_journal(self.out / "journal.jsonl")
+        visited = [(e["x"], e["y"]) for e in events if e["event"] == "scan"]
+        node = self.node
+        node.latched_publish("markers", sp_markers(
+            self.planned, visited, self.config.ros.map_frame, node.get_clock().now().to_msg(),
+            self.prior.floor_z))
+
+    def _publish_models(self) -> None:
+        phase = self.controller.phase
+        self.node.latched_publish("dynamic", self.node.model_cloud(
+            phase.dynamic_model().occupied_centers()))
+        self.node.latched_publish("static", self.node.model_cloud(
+            phase.static.occupied_centers()))
+
+    # --- the end ---------------------------------------------------------------------------
+    def _finish(self) -> None:
+        node, out = self.node, self.out
+        if self.controller is not None:
+            write_models(self.controller.phase, out)
+        self.lidar_ply.close()
+        write_trajectory(node.trajectory, out / "trajectory.csv")
+        self.journal.close()
+        events = read_journal(out / "journal.jsonl")
+        scans = sum(e["event"] == "scan" for e in events)
+        route = np.array([r[1:3] for r in node.trajectory]).reshape(-1, 2)
+        start = events[0]["start"] if events and events[0]["event"] == "setup" else route[0]
+        plot_mission(self.prior.grid, route, events, tuple(start), out / "mission.png",
+                     title=f"{Path(self.prior.source).name}: {scans} scans, "
+                           f"{node.now() / 60:.0f} min (robot)")

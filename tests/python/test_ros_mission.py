@@ -1,0 +1,198 @@
+"""Whole missions over real DDS: `ess robot` and `ess sim-robot` in two processes (§3.5).
+
+Loopback only (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST), a random ROS_DOMAIN_ID per test,
+ROS logs in the test's folder. The simulated clock runs SPEED times faster than the wall.
+"""
+
+import math
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("rclpy")
+pytest.importorskip("nav2_msgs")
+
+from ess.journal import read_journal  # noqa: E402
+from ess.maps import OccupancyMap  # noqa: E402
+
+SPEED = 30.0
+# Coarse sensors and a small candidate set (as test_controller.py): the ROS path is under
+# test. Every cloud is used and none is lost, so the replay can rebuild the same model.
+CONFIG = {
+    "planner": {"candidate_step_m": 1.0, "candidate_offset_m": 0.5, "sps": 3},
+    "robot": {"inflation_radius_m": 0.4},
+    "tls": {"preset": "BLK360-0.11"},
+    "lidar": {"h_step_deg": 1.0, "v_step_deg": 2.0},
+    "nbs": {"candidates": 12, "min_candidates": 4, "neighbourhood_m": 8.0,
+            "gain_step_deg": 3.0, "gain_threshold": 50, "max_sps": 5},
+    "ros": {"lidar_reliability": "reliable", "lidar_depth": 100, "cloud_min_travel_m": 0.0,
+            "cloud_min_turn_deg": 0.0, "pose_type": "odometry", "pose_topic": "/sim/odom"},
+}
+SCAN_S = 130.0  # BLK360-0.11
+MISSION_S = 150  # wall seconds a test mission may take at most
+
+
+class Ros:
+    """Two ESS processes on one private DDS domain."""
+
+    def __init__(self, tmp_path):
+        self.dir = tmp_path
+        self.config = tmp_path / "config.yaml"
+        self.configure()
+        (tmp_path / "ros_logs").mkdir()
+        self.env = {**os.environ, "ROS_DOMAIN_ID": str(random.randint(100, 199)),
+                    "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+                    "ROS_LOG_DIR": str(tmp_path / "ros_logs"), "PYTHONUNBUFFERED": "1"}
+        self.procs = []
+
+    def configure(self, **sections):
+        merged = {k: {**v, **sections.get(k, {})} for k, v in CONFIG.items()}
+        self.config.write_text(yaml.safe_dump(merged))
+
+    def start(self, name, *args):
+        out = open(self.dir / f"{name}.log", "w")  # noqa: SIM115 - closed with the process
+        proc = subprocess.Popen([sys.executable, "-m", "ess.cli", *map(str, args)],
+                                env=self.env, stdout=out, stderr=subprocess.STDOUT)
+        self.procs.append((proc, out))
+        return proc
+
+    def sim_robot(self, world, *extra, speed=SPEED):
+        return self.start("sim", "sim-robot", world, "--config", self.config, "--speed", speed,
+                          "--until-stop", *extra)
+
+    def robot(self, prior, *extra):
+        return self.start("robot", "robot", "--prior", prior, "-o", self.dir / "m",
+                          "--config", self.config, "--sim-time", "--wait", 60, *extra)
+
+    def log(self, name):
+        return (self.dir / f"{name}.log").read_text()
+
+    def close(self):
+        for proc, out in self.procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+            out.close()
+
+
+@pytest.fixture
+def ros(tmp_path):
+    r = Ros(tmp_path)
+    yield r
+    r.close()
+
+
+def run(ros, world, joy=None, sim_args=(), speed=SPEED, **config):
+    ros.configure(**config)
+    extra = list(sim_args)
+    if joy is not None:
+        (ros.dir / "joy.yaml").write_text(yaml.safe_dump(joy))
+        extra += ["--joy-script", ros.dir / "joy.yaml"]
+    sim = ros.sim_robot(world, *extra, speed=speed)
+    robot = ros.robot(world)
+    assert robot.wait(MISSION_S) == 0, ros.log("robot")
+    assert sim.wait(30) == 0, ros.log("sim")
+    return read_journal(ros.dir / "m" / "journal.jsonl")
+
+
+def transitions(events):
+    return [(e["from"], e["to"], e["cause"]) for e in events if e["event"] == "state"]
+
+
+def has(events, src, dst, cause_part=""):
+    return any(a == src and b == dst and cause_part in c for a, b, c in transitions(events))
+
+
+def voxels(path, which):
+    centres = getattr(OccupancyMap.read(path), which)()
+    return set(map(tuple, np.round(centres / 0.05).astype(int)))
+
+
+def test_mission_over_dds_completes_and_replays_to_the_same_model(ros, small_world):
+    events = run(ros, small_world, sim_args=["--record", ros.dir / "bag"])
+    folder = ros.dir / "m"
+    for name in ("config.yaml", "journal.jsonl", "plan/plan.yaml", "plan/plan.png",
+                 "static.bt", "dynamic.bt", "trajectory.csv", "lidar.ply", "mission.png"):
+        assert (folder / name).is_file(), name
+    scans = [e for e in events if e["event"] == "scan"]
+    assert [s["phase"] for s in scans] == ["PK", "PK", "PK", "NBS", "NBS"]
+    assert events[-1]["event"] == "stop" and events[-1]["reason"] == "reached 5 scanning positions"
+    assert transitions(events)[-1][1] == "IDLE"
+    end = np.loadtxt(folder / "trajectory.csv", delimiter=",", skiprows=1)[-1]
+    assert math.dist(end[1:3], events[0]["start"]) < 0.5  # home again
+    plan = yaml.safe_load((folder / "plan" / "plan.yaml").read_text())
+    assert len(plan["scanning_positions"]) == 3
+
+    out = ros.dir / "replay"
+    done = subprocess.run([sys.executable, "-m", "ess.cli", "replay", ros.dir / "bag", "-o", out,
+                           "--config", ros.config], env=ros.env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    report = yaml.safe_load((out / "replay.json").read_text())
+    assert report["scans"] == 5 and report["decisions"] == 2
+    assert report["decisions_same"] == 2, report["different"]
+    assert report["model_clouds"] == events[-1]["clouds"]
+    for which in ("occupied_centers", "free_centers"):
+        live = voxels(folder / "dynamic.bt", which)
+        assert live and live == voxels(out / "dynamic.bt", which), which
+    assert voxels(folder / "static.bt", "occupied_centers") == voxels(out / "static.bt",
+                                                                       "occupied_centers")
+
+
+def test_teleop_home_and_resume_over_dds(ros, small_world):
+    # The first scan ends at 130 s; the robot then drives about 9 m (9 s) to the second SP.
+    # A tenfold clock: the pad → node → Nav2 cancel → robot chain takes 0.1-0.2 s of wall
+    # time, which must stay well inside the drive.
+    joy = [{"t": SCAN_S + 3, "hold": ["LT"], "for": 20},  # mid-move: stop, teleop, release
+           {"t": SCAN_S + 60, "hold": ["RT", "X"], "for": 5},  # home and pause
+           {"t": SCAN_S + 120, "hold": ["RT", "B"], "for": 5}]  # resume
+    events = run(ros, small_world, joy=joy, speed=10.0, nbs={"max_sps": 3})
+    assert has(events, "MOVING", "TELEOP", "LT held")
+    assert has(events, "TELEOP", "MOVING", "teleop released")
+    stop = next(e for e in events if e["event"] == "state" and e["to"] == "TELEOP")
+    here = np.loadtxt(ros.dir / "m" / "trajectory.csv", delimiter=",", skiprows=1)
+    held = here[(here[:, 0] > stop["t"] + 5) & (here[:, 0] < stop["t"] + 15)]
+    assert len(held) == 0 or np.ptp(held[:, 1]) < 0.1  # it stood while LT was held
+    assert has(events, "SCANNING", "END_OF_EXPERIMENT", "operator: X")
+    assert has(events, "END_OF_EXPERIMENT", "IDLE", "at the start; paused")
+    assert has(events, "IDLE", "READY_TO_MOVE", "operator: B (resume)")
+    assert sum(e["event"] == "scan" for e in events) == 3
+    assert events[-1]["event"] == "stop"
+
+
+def test_an_aborted_goal_gets_stuck_and_backtracks_over_dds(ros, small_world):
+    # On the way from the start (1.55, 1.55) east to the second SP: Nav2 cannot see it.
+    events = run(ros, small_world, sim_args=["--blocker", 5.5, 1.55, 0.3], nbs={"max_sps": 2})
+    assert any(e["event"] == "goal_aborted" for e in events)
+    for src, dst, cause in [("MOVING", "STUCK", "robot stuck reported"),
+                            ("STUCK", "STOPPED", "stop confirmed"),
+                            ("STOPPED", "GOING_BACK", "safe target confirmed"),
+                            ("GOING_BACK", "SCANNING", "safe target")]:
+        assert has(events, src, dst, cause), (src, dst, transitions(events))
+    second = [e for e in events if e["event"] == "scan"][1]
+    assert second["x"] < 5.5 - 1.5  # went back, away from the blocker
+
+
+def test_sigterm_stops_the_robot_and_keeps_the_journal(ros, small_world):
+    ros.sim_robot(small_world)
+    robot = ros.robot(small_world)
+    journal = ros.dir / "m" / "journal.jsonl"
+    deadline = time.monotonic() + MISSION_S
+    while time.monotonic() < deadline:  # until the robot is on its way to the second SP
+        if journal.is_file() and any(e["event"] == "goal" for e in read_journal(journal)):
+            break
+        time.sleep(0.2)
+    robot.send_signal(signal.SIGTERM)
+    assert robot.wait(30) == 0, ros.log("robot")
+    events = read_journal(journal)
+    assert events[-1]["event"] == "stop" and events[-1]["reason"] == "stopped by SIGTERM"
+    assert len(journal.read_text().splitlines()) == len(events)  # no line cut off
+    for name in ("dynamic.bt", "static.bt", "trajectory.csv", "lidar.ply", "mission.png"):
+        assert (ros.dir / "m" / name).is_file(), name
+    assert "Traceback" not in ros.log("robot")
