@@ -65,6 +65,8 @@ bench: install
 	$(PY) benchmarks/bench_raycast.py --json build/bench_raycast.json
 	$(PY) benchmarks/bench_pk.py --json build/bench_pk.json
 	$(PY) benchmarks/bench_nbs.py --json build/bench_nbs.json
+	$(PY) benchmarks/bench_pointcloud2.py --json build/bench_pointcloud2.json
+	$(PY) benchmarks/bench_ros_node.py --json build/bench_ros_node.json
 
 clean:
 	rm -rf build $(VENV) demo

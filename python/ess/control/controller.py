@@ -424,6 +424,7 @@ class Controller:
                     State.END_OF_EXPERIMENT, State.STOPPED) and self.target is not None:
             self.robot.navigation.send_goal(self.target.x, self.target.y)  # it was cancelled
             self._deadline = deadline
+            self._progress = (math.inf, now)  # standing in teleop was no lack of progress
         elif back is State.STUCK:
             self.robot.navigation.cancel()
 
