@@ -89,14 +89,14 @@ def ros(tmp_path):
     r.close()
 
 
-def run(ros, world, joy=None, sim_args=(), speed=SPEED, **config):
+def run(ros, world, joy=None, sim_args=(), robot_args=(), speed=SPEED, **config):
     ros.configure(**config)
     extra = list(sim_args)
     if joy is not None:
         (ros.dir / "joy.yaml").write_text(yaml.safe_dump(joy))
         extra += ["--joy-script", ros.dir / "joy.yaml"]
     sim = ros.sim_robot(world, *extra, speed=speed)
-    robot = ros.robot(world)
+    robot = ros.robot(world, *robot_args)
     assert robot.wait(MISSION_S) == 0, ros.log("robot")
     assert sim.wait(30) == 0, ros.log("sim")
     return read_journal(ros.dir / "m" / "journal.jsonl")
@@ -116,7 +116,8 @@ def voxels(path, which):
 
 
 def test_mission_over_dds_completes_and_replays_to_the_same_model(ros, small_world):
-    events = run(ros, small_world, sim_args=["--record", ros.dir / "bag"])
+    events = run(ros, small_world, sim_args=["--record", ros.dir / "bag"],
+                 robot_args=["--record", ros.dir / "node_bag", "--storage", "sqlite3"])
     folder = ros.dir / "m"
     for name in ("config.yaml", "journal.jsonl", "plan/plan.yaml", "plan/plan.png",
                  "static.bt", "dynamic.bt", "trajectory.csv", "lidar.ply", "mission.png"):
@@ -125,24 +126,29 @@ def test_mission_over_dds_completes_and_replays_to_the_same_model(ros, small_wor
     assert [s["phase"] for s in scans] == ["PK", "PK", "PK", "NBS", "NBS"]
     assert events[-1]["event"] == "stop" and events[-1]["reason"] == "reached 5 scanning positions"
     assert transitions(events)[-1][1] == "IDLE"
-    end = np.loadtxt(folder / "trajectory.csv", delimiter=",", skiprows=1)[-1]
-    assert math.dist(end[1:3], events[0]["start"]) < 0.5  # home again
+    assert has(events, "END_OF_EXPERIMENT", "IDLE", "at the start")  # Nav2 says: home again
+    route = np.loadtxt(folder / "trajectory.csv", delimiter=",", skiprows=1)
+    reach = np.hypot(*(route[:, 1:3] - events[0]["start"]).T)
+    assert reach.max() > 8.0  # the believed poses went round the hall
     plan = yaml.safe_load((folder / "plan" / "plan.yaml").read_text())
     assert len(plan["scanning_positions"]) == 3
 
-    out = ros.dir / "replay"
-    done = subprocess.run([sys.executable, "-m", "ess.cli", "replay", ros.dir / "bag", "-o", out,
-                           "--config", ros.config], env=ros.env, capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    report = yaml.safe_load((out / "replay.json").read_text())
-    assert report["scans"] == 5 and report["decisions"] == 2
-    assert report["decisions_same"] == 2, report["different"]
-    assert report["model_clouds"] == events[-1]["clouds"]
-    for which in ("occupied_centers", "free_centers"):
-        live = voxels(folder / "dynamic.bt", which)
-        assert live and live == voxels(out / "dynamic.bt", which), which
-    assert voxels(folder / "static.bt", "occupied_centers") == voxels(out / "static.bt",
-                                                                       "occupied_centers")
+    # Both bags, the simulator's (MCAP) and the node's own (sqlite3), replay to the live run.
+    for bag in ("bag", "node_bag"):
+        out = ros.dir / f"replay_{bag}"
+        done = subprocess.run([sys.executable, "-m", "ess.cli", "replay", ros.dir / bag, "-o",
+                               out, "--config", ros.config], env=ros.env, capture_output=True,
+                              text=True)
+        assert done.returncode == 0, done.stderr
+        report = yaml.safe_load((out / "replay.json").read_text())
+        assert report["scans"] == 5 and report["decisions"] == 2
+        assert report["decisions_same"] == 2, report["different"]
+        assert report["model_clouds"] == events[-1]["clouds"]
+        for which in ("occupied_centers", "free_centers"):
+            live = voxels(folder / "dynamic.bt", which)
+            assert live and live == voxels(out / "dynamic.bt", which), (bag, which)
+        assert voxels(folder / "static.bt", "occupied_centers") == voxels(
+            out / "static.bt", "occupied_centers")
 
 
 def test_teleop_home_and_resume_over_dds(ros, small_world):

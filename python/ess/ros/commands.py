@@ -21,6 +21,8 @@ def add_parsers(sub, positive) -> None:
                        help="seconds to wait for the first pose (default 60)")
     robot.add_argument("--record", type=Path, metavar="BAG",
                        help="also record LiDAR, pose, joy, state and journal into a rosbag2")
+    robot.add_argument("--storage", choices=["mcap", "sqlite3"], default="mcap",
+                       help="rosbag2 storage of --record (default mcap)")
 
     sim = sub.add_parser("sim-robot", help="the simulator as a ROS 2 robot (Husky + Nav2 + "
                                            "Ouster) for ess robot")
@@ -33,6 +35,8 @@ def add_parsers(sub, positive) -> None:
                      help="timed game-pad events of a scripted operator (YAML)")
     sim.add_argument("--record", type=Path, metavar="BAG",
                      help="record LiDAR, pose, joy and the node's state and journal (rosbag2)")
+    sim.add_argument("--storage", choices=["mcap", "sqlite3"], default="mcap",
+                     help="rosbag2 storage of --record (default mcap)")
     sim.add_argument("--until-stop", action="store_true",
                      help="exit when the mission's journal says it stopped")
     sim.add_argument("--duration", type=positive, metavar="S", help="exit after S wall seconds")
@@ -60,7 +64,8 @@ def _cmd_robot(args) -> None:
         raise InputError(f"expected 0 or more, got {args.pk_sps}", field="--pk-sps")
     config = load_config(args.config, {"nbs.max_sps": args.max_sps})
     reason = run_robot(args.prior, args.output, config, seed=args.seed, pk_sps=args.pk_sps,
-                       use_sim_time=args.sim_time, wait_s=args.wait, record=args.record)
+                       use_sim_time=args.sim_time, wait_s=args.wait, record=args.record,
+                       storage=args.storage)
     print(f"mission stopped: {reason}")
     print(f"mission folder: {args.output} (journal.jsonl, static.bt, dynamic.bt, mission.png)")
 
@@ -75,7 +80,8 @@ def _cmd_sim_robot(args) -> None:
                            joy_script=args.joy_script, record=args.record,
                            until_stop=args.until_stop, duration_s=args.duration,
                            lidar_layout=args.lidar_layout,
-                           blockers=[Blocker(x, y, r) for x, y, r in args.blocker])
+                           blockers=[Blocker(x, y, r) for x, y, r in args.blocker],
+                           storage=args.storage)
     print(f"sim-robot: {reason}" + (f"; bag: {args.record}" if args.record else ""))
 
 

@@ -16,6 +16,14 @@ POSE_TYPES = {"pose_with_covariance": "geometry_msgs/msg/PoseWithCovarianceStamp
               "odometry": "nav_msgs/msg/Odometry"}
 
 
+def recorded_topics(config) -> dict[str, str]:
+    """What a mission's bag holds (topic -> type): enough for `ess replay`."""
+    ros = config.ros
+    return {ros.lidar_topic: "sensor_msgs/msg/PointCloud2",
+            ros.pose_topic: POSE_TYPES[ros.pose_type], ros.joy_topic: "sensor_msgs/msg/Joy",
+            ros.state_topic: "std_msgs/msg/String", ros.events_topic: "std_msgs/msg/String"}
+
+
 def pose_of(msg) -> tuple[int, tuple[float, float, float, float]]:
     """(stamp ns, (x, y, z, yaw)) of a PoseWithCovarianceStamped or an Odometry."""
     pose = msg.pose.pose  # both types nest a PoseWithCovariance under .pose

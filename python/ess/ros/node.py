@@ -7,7 +7,8 @@ state, the journal's lines and what the operator wants to see in RViz. Nothing o
 algorithm is in here: the controller and the NBS phase are handed in (ess.ros.robot).
 
 All callbacks run in one executor thread, as do the controller's steps (a wall-clock timer),
-so nothing here needs a lock.
+so nothing here needs a lock. While a step inserts a cloud (0.1-0.4 s for an OS0-128 cloud)
+DDS keeps lidar_depth clouds; the older ones are lost, which one cloud a metre allows.
 """
 
 from __future__ import annotations
@@ -127,9 +128,6 @@ class EssNode(Node):
             return np.array([math.nan, math.nan, math.nan])
         return np.array([latest[0], latest[1], latest[3]])
 
-    def pose_z(self) -> float | None:
-        latest = self.intake.poses.latest()
-        return None if latest is None else latest[2]
 
     # --- CloudSource ---------------------------------------------------------------------
     def clouds(self) -> list[Cloud]:
@@ -222,19 +220,17 @@ class EssNode(Node):
             pub = self._latched[what] = self.create_publisher(type(msg), topic, latched())
         pub.publish(msg)
 
-    def record(self, path):
+    def record(self, path, storage: str = "mcap"):
         """Records what the node receives and says (LiDAR, pose, joy, state, journal) into
         a rosbag2 at `path`; the caller closes the returned recorder."""
         from rclpy.serialization import serialize_message
 
         from ess.ros.bag import BagRecorder
+        from ess.ros.messages import recorded_topics
 
         ros = self.ros
-        recorder = BagRecorder(path)
-        topics = {ros.lidar_topic: "sensor_msgs/msg/PointCloud2",
-                  ros.pose_topic: POSE_TYPES[ros.pose_type], ros.joy_topic: "sensor_msgs/msg/Joy",
-                  ros.state_topic: "std_msgs/msg/String", ros.events_topic: "std_msgs/msg/String"}
-        for topic, msgtype in topics.items():
+        recorder = BagRecorder(path, storage)
+        for topic, msgtype in recorded_topics(self.config).items():
             recorder.add_topic(topic, msgtype)
 
         def write(topic, msg):
@@ -248,6 +244,3 @@ class EssNode(Node):
 
     def model_cloud(self, centres: np.ndarray):
         return ros_cloud(centres, self.ros.map_frame, self.ros_now_ns())
-
-    def pose_msg_name(self) -> str:
-        return POSE_TYPES[self.ros.pose_type]

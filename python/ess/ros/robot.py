@@ -65,7 +65,7 @@ def _spin_until(executor, done, timeout_s: float, signals: StopSignals) -> bool:
 def run_robot(prior_path: Path, out: Path, config: Config, seed: int = 0,
               pk_sps: int | None = None, max_sps: int | None = None,
               use_sim_time: bool = False, wait_s: float = 60.0, record: Path | None = None,
-              progress: bool = True) -> str:
+              storage: str = "mcap", progress: bool = True) -> str:
     """Runs one mission into `out` (new or empty); returns why it stopped."""
     out = Path(out)
     if out.exists() and any(out.iterdir()):
@@ -84,13 +84,13 @@ def run_robot(prior_path: Path, out: Path, config: Config, seed: int = 0,
     signals = StopSignals()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = EssNode(config, use_sim_time=use_sim_time)
-    executor = SingleThreadedExecutor()
+    executor = SingleThreadedExecutor()  # callbacks and steps in turn (node.py)
     executor.add_node(node)
     nav = Nav2Navigation(node, config)
     recorder = None
     try:
         if record is not None:
-            recorder = node.record(record)
+            recorder = node.record(record, storage)
         if not _spin_until(executor, lambda: node.intake.poses.latest() is not None and
                            node.ros_now_ns() > 0, wait_s, signals):
             if signals.caught:
@@ -128,6 +128,7 @@ class RobotMission:
         self._state = None
         self._scans = 0
         self._models_at = -math.inf
+        self._timer = None
 
     def run(self, prior_path, pk_sps, max_sps, signals: StopSignals, progress: bool) -> str:
         node, config = self.node, self.config
@@ -155,8 +156,8 @@ class RobotMission:
             _spin_until(self.executor, lambda: False, 0.2, signals)  # the clock after planning
             node.t0_ns = node.ros_now_ns()  # mission time 0: the first scan starts now
             c.start()
-            node.create_timer(1.0 / config.ros.step_rate_hz, self._tick,
-                              clock=node._steady)
+            self._timer = node.create_timer(1.0 / config.ros.step_rate_hz, self._tick,
+                                            clock=node._steady)
             while not c.done:
                 if signals.caught:
                     reason = self._stop(f"stopped by {signals.caught}")
@@ -173,7 +174,7 @@ class RobotMission:
     # --- every tick ----------------------------------------------------------------------
     def _tick(self) -> None:
         c = self.controller
-        if c.done:
+        if c.done or self._timer.is_canceled():
             return
         c.step()
         if c.state is not self._state:
@@ -188,6 +189,7 @@ class RobotMission:
 
     def _stop(self, reason: str) -> str:
         """Stop the robot where it is, let the cancel go out, and say why in the journal."""
+        self._timer.cancel()  # no step after this
         self.nav.cancel()
         end = time.monotonic() + STOP_GRACE_S
         while time.monotonic() < end:
@@ -229,6 +231,12 @@ class RobotMission:
     # --- the end ---------------------------------------------------------------------------
     def _finish(self) -> None:
         node, out = self.node, self.out
+        end = time.monotonic() + STOP_GRACE_S / 2  # the poses still on their way
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.05)
+        last = node.intake.poses.latest()
+        if last is not None:
+            node.trajectory.append((node.now(), last[0], last[1], last[3]))
         if self.controller is not None:
             write_models(self.controller.phase, out)
         self.lidar_ply.close()

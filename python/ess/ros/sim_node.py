@@ -36,7 +36,7 @@ from ess.config import Config
 from ess.control import Teleop
 from ess.control.interfaces import NavStatus
 from ess.ros.intake import CloudIntake, to_sensor
-from ess.ros.messages import POSE_TYPES, pose_message
+from ess.ros.messages import pose_message
 from ess.ros.node import EVENTS_KEPT, latched
 from ess.ros.pointcloud2 import ros_cloud, stamp_msg
 from ess.sim.operator_script import JoyEvent, ScriptedOperator
@@ -106,11 +106,16 @@ class SimRobotNode(Node):
         if wall >= self._next_clock:
             self._next_clock = wall + 1.0 / self.ros.clock_rate_hz
             self.clock_pub.publish(Clock(clock=stamp_msg(self.stamp_ns(self.sim.now()))))
+        self.step_pose()
+        self._publish_joy(wall)
+
+    def step_pose(self) -> None:
+        """The localisation's pose, every POSE_PERIOD_S of wall time."""
+        wall = time.monotonic()
         if wall >= self._next_pose:
             self._next_pose = wall + POSE_PERIOD_S
             x, y, yaw = self.sim.pose()
             self._publish_pose(self.sim.now(), (x, y, self.sim.truth.floor_z, yaw))
-        self._publish_joy(wall)
 
     # --- sensors -------------------------------------------------------------------------
     def _pose_msg(self, stamp: int, base):
@@ -215,10 +220,10 @@ class SimRobotNode(Node):
             done.set_result("canceled")
             return
         status = self.sim.status()
-        if status is NavStatus.REACHED:
-            done.set_result("reached")
-        elif status in (NavStatus.FAILED, NavStatus.IDLE):
-            done.set_result("aborted")
+        if status in (NavStatus.REACHED, NavStatus.FAILED, NavStatus.IDLE):
+            self._next_pose = 0.0  # where it ended, before the result (as AMCL would)
+            self.step_pose()
+            done.set_result("reached" if status is NavStatus.REACHED else "aborted")
         else:
             fb = NavigateToPose.Feedback()
             remaining = self.sim.progress().distance_remaining_m
@@ -236,10 +241,3 @@ class SimRobotNode(Node):
     def _record(self, topic: str, stamp: int, msg) -> None:
         if self.recorder is not None:
             self.recorder.write(topic, stamp, serialize_message(msg))
-
-
-def recorded_topics(config: Config) -> dict[str, str]:
-    ros = config.ros
-    return {ros.lidar_topic: "sensor_msgs/msg/PointCloud2",
-            ros.pose_topic: POSE_TYPES[ros.pose_type], ros.joy_topic: "sensor_msgs/msg/Joy",
-            ros.state_topic: "std_msgs/msg/String", ros.events_topic: "std_msgs/msg/String"}

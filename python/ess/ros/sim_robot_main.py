@@ -19,7 +19,7 @@ from ess.sim.sim_robot import SimRobot
 def run_sim_robot(world: Path, config: Config, speed: float = 1.0, seed: int = 0,
                   joy_script: Path | None = None, record: Path | None = None,
                   until_stop: bool = False, duration_s: float | None = None,
-                  lidar_layout: str = "xyz", blockers=()) -> str:
+                  lidar_layout: str = "xyz", blockers=(), storage: str = "mcap") -> str:
     """Serves the simulated robot until SIGINT/SIGTERM, the mission's `stop` line (with
     until_stop) or duration_s wall seconds; returns why it stopped. blockers: obstacles the
     simulated navigation does not see (ess.sim.sim_robot.Blocker)."""
@@ -32,11 +32,12 @@ def run_sim_robot(world: Path, config: Config, speed: float = 1.0, seed: int = 0
     from rclpy.signals import SignalHandlerOptions
 
     from ess.ros.bag import BagRecorder
-    from ess.ros.sim_node import SimRobotNode, recorded_topics
+    from ess.ros.messages import recorded_topics
+    from ess.ros.sim_node import SimRobotNode
 
     recorder = None
     if record is not None:
-        recorder = BagRecorder(record)
+        recorder = BagRecorder(record, storage)
         for topic, msgtype in recorded_topics(config).items():
             recorder.add_topic(topic, msgtype)
     sim = SimRobot(truth, config, np.random.default_rng(seed), blockers=blockers)
