@@ -8,7 +8,6 @@ from ess.control.interfaces import NavProgress
 from ess.journal import read_journal
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.mission import SimMission
-
 from test_controller import FAR, FAST, SCAN_S, START, has
 
 

@@ -4,7 +4,6 @@ Loopback only (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST), a random ROS_DOMAIN_ID 
 ROS logs in the test's folder. The simulated clock runs SPEED times faster than the wall.
 """
 
-import math
 import os
 import random
 import signal

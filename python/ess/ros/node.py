@@ -30,7 +30,7 @@ from ess.config import Config
 from ess.control.interfaces import Cloud, Joy
 from ess.journal import Journal
 from ess.ros.intake import CloudIntake
-from ess.ros.messages import POSE_TYPES, pose_of
+from ess.ros.messages import pose_of
 from ess.ros.pointcloud2 import ros_cloud
 
 # Every journal line, for a late subscriber too (a recorder, RViz): a mission writes a few
