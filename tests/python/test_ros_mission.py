@@ -101,6 +101,39 @@ def run(ros, world, joy=None, sim_args=(), robot_args=(), speed=SPEED, **config)
     return read_journal(ros.dir / "m" / "journal.jsonl")
 
 
+SERVICE_CALL = """
+import sys
+from ess.ros.env import require_rclpy
+rclpy = require_rclpy()
+from std_srvs.srv import Trigger
+rclpy.init()
+node = rclpy.create_node("ess_test_client")
+client = node.create_client(Trigger, sys.argv[1])
+assert client.wait_for_service(timeout_sec=20), "no service " + sys.argv[1]
+future = client.call_async(Trigger.Request())
+rclpy.spin_until_future_complete(node, future, timeout_sec=20)
+print(future.result().success, future.result().message)
+rclpy.shutdown()
+"""
+
+
+def call(ros, service):
+    """Calls a std_srvs/Trigger service from a third process; returns its message."""
+    done = subprocess.run([sys.executable, "-c", SERVICE_CALL, service], env=ros.env,
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    return done.stdout.strip()
+
+
+def wait_for(journal, test, timeout=MISSION_S):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if journal.is_file() and any(map(test, read_journal(journal))):
+            return
+        time.sleep(0.2)
+    raise AssertionError("the journal never showed it")
+
+
 def transitions(events):
     return [(e["from"], e["to"], e["cause"]) for e in events if e["event"] == "state"]
 
@@ -156,6 +189,7 @@ def test_teleop_home_and_resume_over_dds(ros, small_world):
     # time, which must stay well inside the drive.
     joy = [{"t": SCAN_S + 3, "hold": ["LT"], "for": 20},  # mid-move: stop, teleop, release
            {"t": SCAN_S + 60, "hold": ["RT", "X"], "for": 5},  # home and pause
+           {"t": SCAN_S + 100, "hold": ["RT", "START"], "for": 5},  # clear the local costmap
            {"t": SCAN_S + 120, "hold": ["RT", "B"], "for": 5}]  # resume
     events = run(ros, small_world, joy=joy, speed=10.0, nbs={"max_sps": 3})
     assert has(events, "MOVING", "TELEOP", "LT held")
@@ -169,11 +203,16 @@ def test_teleop_home_and_resume_over_dds(ros, small_world):
     assert has(events, "IDLE", "READY_TO_MOVE", "operator: B (resume)")
     assert sum(e["event"] == "scan" for e in events) == 3
     assert events[-1]["event"] == "stop"
+    assert "1 local costmap clears" in ros.log("sim")  # Start → ClearEntireCostmap
 
 
 def test_an_aborted_goal_gets_stuck_and_backtracks_over_dds(ros, small_world):
     # On the way from the start (1.55, 1.55) east to the second SP: Nav2 cannot see it.
-    events = run(ros, small_world, sim_args=["--blocker", 5.5, 1.55, 0.3], nbs={"max_sps": 2})
+    # Unattended: each scan counts as finished after a fixed time, long before the operator.
+    events = run(ros, small_world, sim_args=["--blocker", 5.5, 1.55, 0.3], nbs={"max_sps": 2},
+                 ros={"scan_time_s": 20.0})
+    first = next(e for e in events if e["event"] == "state" and e["to"] == "READY_TO_MOVE")
+    assert 20.0 <= first["t"] < 40.0 and first["cause"] == "scan finished"
     assert any(e["event"] == "goal_aborted" for e in events)
     for src, dst, cause in [("MOVING", "STUCK", "robot stuck reported"),
                             ("STUCK", "STOPPED", "stop confirmed"),
@@ -184,15 +223,18 @@ def test_an_aborted_goal_gets_stuck_and_backtracks_over_dds(ros, small_world):
     assert second["x"] < 5.5 - 1.5  # went back, away from the blocker
 
 
-def test_sigterm_stops_the_robot_and_keeps_the_journal(ros, small_world):
+def test_services_then_sigterm_stops_the_robot_and_keeps_the_journal(ros, small_world):
+    ros.configure(tls={"scan_duration_s": 3000.0})  # the operator would press A much later
     ros.sim_robot(small_world)
     robot = ros.robot(small_world)
     journal = ros.dir / "m" / "journal.jsonl"
-    deadline = time.monotonic() + MISSION_S
-    while time.monotonic() < deadline:  # until the robot is on its way to the second SP
-        if journal.is_file() and any(e["event"] == "goal" for e in read_journal(journal)):
-            break
-        time.sleep(0.2)
+    wait_for(journal, lambda e: e["event"] == "scan")
+    assert call(ros, "/ess/scan_done") == "True scan finished"  # instead of A
+    wait_for(journal, lambda e: e["event"] == "state" and e["to"] == "MOVING")
+    assert call(ros, "/ess/pause") == "True holding"
+    wait_for(journal, lambda e: e["event"] == "state" and "pause requested" in e["cause"])
+    assert call(ros, "/ess/resume") == "True released"
+    wait_for(journal, lambda e: e["event"] == "state" and e["from"] == "TELEOP")
     robot.send_signal(signal.SIGTERM)
     assert robot.wait(30) == 0, ros.log("robot")
     events = read_journal(journal)
@@ -201,3 +243,12 @@ def test_sigterm_stops_the_robot_and_keeps_the_journal(ros, small_world):
     for name in ("dynamic.bt", "static.bt", "trajectory.csv", "lidar.ply", "mission.png"):
         assert (ros.dir / "m" / name).is_file(), name
     assert "Traceback" not in ros.log("robot")
+
+
+def test_no_pose_is_one_line_and_no_mission_folder(ros, small_world):
+    robot = ros.start("robot", "robot", "--prior", small_world, "-o", ros.dir / "m",
+                      "--config", ros.config, "--wait", 2)
+    assert robot.wait(60) == 2
+    log = ros.log("robot").strip().splitlines()
+    assert log[-1].startswith("ess: error: topic /sim/odom") and "no pose within 2 s" in log[-1]
+    assert "Traceback" not in ros.log("robot") and not (ros.dir / "m").exists()

@@ -31,6 +31,7 @@ from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 
 from ess.errors import InputError
+from ess.fileio import Transactional
 
 STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
 
@@ -76,7 +77,7 @@ class _Writer(Writer):
     STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.SQLITE3: _SharedSqlite3Writer}
 
 
-class BagRecorder:
+class BagRecorder(Transactional):
     """Records CDR-serialized messages into a new rosbag2 folder at `path`.
 
     Contract: the bag is written into a hidden temporary folder beside `path`
@@ -216,14 +217,6 @@ class BagRecorder:
                 writer.abort()
             shutil.rmtree(self._tmp, ignore_errors=True)
 
-    def __enter__(self) -> BagRecorder:
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()
 
     def _open_writer(self, topic: str) -> Writer:
         if self._writer is None:

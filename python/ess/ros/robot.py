@@ -79,8 +79,6 @@ def run_robot(prior_path: Path, out: Path, config: Config, seed: int = 0,
     from ess.ros.navigation import Nav2Navigation
     from ess.ros.node import EssNode, PublishingJournal
 
-    out.mkdir(parents=True, exist_ok=True)
-    save_config(config, out / "config.yaml")
     signals = StopSignals()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = EssNode(config, use_sim_time=use_sim_time)
@@ -98,6 +96,8 @@ def run_robot(prior_path: Path, out: Path, config: Config, seed: int = 0,
             raise InputError(f"no pose within {wait_s:g} s (is the localisation running, "
                              f"and sim time on /clock with --sim-time?)",
                              path=f"topic {config.ros.pose_topic}", field=config.ros.pose_type)
+        out.mkdir(parents=True, exist_ok=True)  # only now: no folder for a robot never seen
+        save_config(config, out / "config.yaml")
         journal = PublishingJournal(out / "journal.jsonl", node.events_pub)
         node.journal = nav.journal = journal
         x, y, _ = node.pose()

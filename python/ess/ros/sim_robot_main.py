@@ -68,4 +68,5 @@ def run_sim_robot(world: Path, config: Config, speed: float = 1.0, seed: int = 0
         node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
-    return f"{reason} after {sim.now():.0f} s simulated, {node.scans} scans"
+    return (f"{reason} after {sim.now():.0f} s simulated, {node.scans} scans, "
+            f"{sim.cleared_maps} local costmap clears")

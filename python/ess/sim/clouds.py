@@ -17,13 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ess.fileio import Transactional
 from ess.world.reference import PLY_DTYPE
 
 NO_OBJECT = np.iinfo(np.int32).min  # object id of a point that belongs to no known object
 _COUNT_DIGITS = 20  # room in the header for any int64 count
 
 
-class PlyWriter:
+class PlyWriter(Transactional):
     """Appends clouds to `path` (written under a hidden name, renamed into place by close())."""
 
     def __init__(self, path: str | os.PathLike, comment: str = "ESS simulated cloud"):
@@ -88,11 +89,3 @@ class PlyWriter:
             self._file.close()
         self.partial_path.unlink(missing_ok=True)
 
-    def __enter__(self) -> PlyWriter:
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()
