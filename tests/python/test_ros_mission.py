@@ -88,17 +88,17 @@ def ros(tmp_path):
     r.close()
 
 
-def run(ros, world, joy=None, sim_args=(), robot_args=(), speed=SPEED, **config):
-    ros.configure(**config)
+def run(pair, world, joy=None, sim_args=(), robot_args=(), speed=SPEED, **sections):
+    pair.configure(**sections)
     extra = list(sim_args)
     if joy is not None:
-        (ros.dir / "joy.yaml").write_text(yaml.safe_dump(joy))
-        extra += ["--joy-script", ros.dir / "joy.yaml"]
-    sim = ros.sim_robot(world, *extra, speed=speed)
-    robot = ros.robot(world, *robot_args)
-    assert robot.wait(MISSION_S) == 0, ros.log("robot")
-    assert sim.wait(30) == 0, ros.log("sim")
-    return read_journal(ros.dir / "m" / "journal.jsonl")
+        (pair.dir / "joy.yaml").write_text(yaml.safe_dump(joy))
+        extra += ["--joy-script", pair.dir / "joy.yaml"]
+    sim = pair.sim_robot(world, *extra, speed=speed)
+    robot = pair.robot(world, *robot_args)
+    assert robot.wait(MISSION_S) == 0, pair.log("robot")
+    assert sim.wait(30) == 0, pair.log("sim")
+    return read_journal(pair.dir / "m" / "journal.jsonl")
 
 
 SERVICE_CALL = """
