@@ -4,6 +4,7 @@ Loopback only (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST), a random ROS_DOMAIN_ID 
 ROS logs in the test's folder. The simulated clock runs SPEED times faster than the wall.
 """
 
+import json
 import os
 import random
 import signal
@@ -113,6 +114,35 @@ assert client.wait_for_service(timeout_sec=20), "no service " + sys.argv[1]
 future = client.call_async(Trigger.Request())
 rclpy.spin_until_future_complete(node, future, timeout_sec=20)
 print(future.result().success, future.result().message)
+rclpy.shutdown()
+"""
+
+
+LATCHED_ECHO = """
+import json, sys, time
+from ess.ros.env import require_rclpy
+rclpy = require_rclpy()
+from ess.ros.node import latched
+from nav_msgs.msg import OccupancyGrid, Path
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
+rclpy.init()
+node = rclpy.create_node("ess_test_echo")
+got = {}
+def keep(name, summary):
+    return lambda msg: got.__setitem__(name, summary(msg))
+for topic, kind, summary in [
+        ("/ess/state", String, lambda m: m.data),
+        ("/ess/grid", OccupancyGrid, lambda m: [m.info.width, m.info.height, m.header.frame_id]),
+        ("/ess/pk_path", Path, lambda m: len(m.poses)),
+        ("/ess/scan_positions", MarkerArray, lambda m: len(m.markers)),
+        ("/ess/dynamic_model", PointCloud2, lambda m: m.width)]:
+    node.create_subscription(kind, topic, keep(topic, summary), latched())
+end = time.monotonic() + 30
+while len(got) < 5 and time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.1)
+print(json.dumps(got))
 rclpy.shutdown()
 """
 
@@ -233,6 +263,14 @@ def test_services_then_sigterm_stops_the_robot_and_keeps_the_journal(ros, small_
     wait_for(journal, lambda e: e["event"] == "state" and e["to"] == "MOVING")
     assert call(ros, "/ess/pause") == "True holding"
     wait_for(journal, lambda e: e["event"] == "state" and "pause requested" in e["cause"])
+    # What RViz would show, latched: a late subscriber gets it all.
+    echo = subprocess.run([sys.executable, "-c", LATCHED_ECHO], env=ros.env,
+                          capture_output=True, text=True, timeout=90)
+    shown = json.loads(echo.stdout.strip().splitlines()[-1])
+    assert shown["/ess/state"] == "TELEOP"
+    assert shown["/ess/grid"][2] == "map" and min(shown["/ess/grid"][:2]) > 50
+    assert shown["/ess/pk_path"] == 3 and shown["/ess/scan_positions"] > 6
+    assert shown["/ess/dynamic_model"] > 1000  # occupied voxel centres
     assert call(ros, "/ess/resume") == "True released"
     wait_for(journal, lambda e: e["event"] == "state" and e["from"] == "TELEOP")
     robot.send_signal(signal.SIGTERM)

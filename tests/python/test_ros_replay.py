@@ -70,3 +70,16 @@ def test_a_folder_that_is_no_bag(tmp_path, capsys):
     (tmp_path / "nobag").mkdir()
     assert main(["replay", str(tmp_path / "nobag"), "-o", str(tmp_path / "out")]) == 2
     assert "nobag" in capsys.readouterr().err
+
+
+def test_replay_and_the_command_line_import_no_rclpy():
+    """`ess replay` and `ess --help` work without ROS: only the node's modules import rclpy."""
+    import subprocess
+    import sys
+
+    code = ("import sys, ess.cli, ess.ros.replay, ess.ros.bag, ess.ros.pointcloud2, "
+            "ess.ros.intake; print(sorted(m for m in sys.modules "
+            "if m.split('.')[0] in ('rclpy', 'sensor_msgs', 'nav2_msgs')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"

@@ -2,7 +2,9 @@
 
 It offers what `ess robot` expects from a real one, on the topics of config/ros.yaml:
 - the simulated OS0's clouds (sensor_msgs/PointCloud2 in the sensor's frame, as the Ouster
-  driver sends them) and the localisation's pose at each cloud's time stamp and in between;
+  driver sends them) where the simulator takes them (every nbs.lidar_spacing_m of driving,
+  where the robot stops, at the mission's start), not at 10 Hz: the node would use no more;
+  and the localisation's pose at each cloud's time stamp and every 0.1 s (wall) between;
 - a `nav2_msgs/action/NavigateToPose` server driving the kinematic Husky (ess.sim.sim_robot),
   with feedback; it aborts when the robot is blocked, cancels on request;
 - `nav2_msgs/srv/ClearEntireCostmap` on the local costmap, and teleop Twists;
