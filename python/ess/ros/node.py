@@ -88,7 +88,7 @@ class EssNode(Node):
         ros = config.ros
         self.config, self.ros = config, ros
         self.intake = CloudIntake(config, source=f"topic {ros.lidar_topic}")
-        self.journal: Journal | None = None  # set by the launcher (attach)
+        self.journal: Journal | None = None  # set by the launcher (ess.ros.robot)
         self.controller = None
         self.t0_ns: int | None = None  # mission time 0 on the ROS clock
         self.trajectory: list[tuple[float, float, float, float]] = []  # (t, x, y, yaw)
@@ -96,7 +96,7 @@ class EssNode(Node):
         self._pressed: set[int] = set()  # buttons pressed since the last joy() (none lost)
         self._scan_started: float | None = None
         self._scan_done = False
-        self._steady = RosClock(clock_type=ClockType.STEADY_TIME)
+        self.steady_clock = RosClock(clock_type=ClockType.STEADY_TIME)
         self._latched: dict = {}
         self._record = None  # write(topic, msg) while recording
         # subscriptions

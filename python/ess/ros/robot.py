@@ -157,7 +157,7 @@ class RobotMission:
             node.t0_ns = node.ros_now_ns()  # mission time 0: the first scan starts now
             c.start()
             self._timer = node.create_timer(1.0 / config.ros.step_rate_hz, self._tick,
-                                            clock=node._steady)
+                                            clock=node.steady_clock)
             while not c.done:
                 if signals.caught:
                     reason = self._stop(f"stopped by {signals.caught}")
