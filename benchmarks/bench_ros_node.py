@@ -97,6 +97,17 @@ class Stop(Exception):
     """SIGTERM/SIGINT: leave through the finally blocks."""
 
 
+
+def stop_process(proc: subprocess.Popen, timeout_s: float) -> None:
+    """SIGTERM, then SIGKILL if it has not gone within timeout_s."""
+    if proc.poll() is None:
+        proc.terminate()
+    try:
+        proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
 def _raise_stop(signum, frame):
     raise Stop(signal.Signals(signum).name)
 
@@ -349,13 +360,7 @@ def run_case(rclpy, transport: str, selection: str, domain: int, args) -> dict:
         lines = [line for line in stdout.splitlines() if line.startswith("{")]
         report = json.loads(lines[-1]) if lines else None
     finally:
-        if pub.poll() is None:
-            pub.terminate()
-            try:
-                pub.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                pub.kill()
-                pub.wait()
+        stop_process(pub, 5)
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         if rclpy.ok():
@@ -550,12 +555,7 @@ def main() -> int:
                 except (subprocess.TimeoutExpired, KeyboardInterrupt) as exc:
                     if isinstance(exc, KeyboardInterrupt):
                         failures.append("interrupted")
-                    child.terminate()
-                    try:
-                        child.wait(timeout=15)
-                    except subprocess.TimeoutExpired:
-                        child.kill()
-                        child.wait()
+                    stop_process(child, 15)
                 got = json.loads(out.read_text()) if out.is_file() else []
                 results += got
                 if child.returncode or len(got) < len(SELECTIONS):
