@@ -267,9 +267,9 @@ class Controller:
         elif status in (NavStatus.FAILED, NavStatus.REJECTED, NavStatus.IDLE):
             self._lost_target()
             self._enter(State.STUCK, "robot stuck reported")
-        elif self._no_progress(now):
+        elif why := self._no_progress(now):
             self._lost_target()
-            self._enter(State.STUCK, self._no_progress(now))
+            self._enter(State.STUCK, why)
         elif now >= self._deadline:
             self._timed_out(now)
 
@@ -355,8 +355,8 @@ class Controller:
             self._enter(State.SCANNING, "safe target reached")
         elif status in (NavStatus.FAILED, NavStatus.REJECTED, NavStatus.IDLE):
             self._enter(State.STUCK, "robot stuck reported on the way back")
-        elif self._no_progress(now):
-            self._enter(State.STUCK, self._no_progress(now) + " on the way back")
+        elif why := self._no_progress(now):
+            self._enter(State.STUCK, why + " on the way back")
         elif now >= self._deadline:
             self.robot.navigation.cancel()
             self._tried.clear()

@@ -119,6 +119,14 @@ class CloudIntake:
         return np.array([x + c * ox - s * oy, y + s * ox + c * oy, z + oz,
                          math.remainder(yaw + oyaw, 2 * math.pi)])
 
+    def base_pose(self, sensor) -> tuple[float, float, float, float]:
+        """(x, y, z, yaw) of the base for a sensor pose: sensor_pose's inverse."""
+        ox, oy, oz, oyaw = self.mount
+        yaw = math.remainder(sensor[3] - oyaw, 2 * math.pi)
+        c, s = math.cos(yaw), math.sin(yaw)
+        return (sensor[0] - (c * ox - s * oy), sensor[1] - (s * ox + c * oy), sensor[2] - oz,
+                yaw)
+
     def ready(self) -> list[Cloud]:
         """The clouds to use, in arrival order, of those whose pose is known by now. Only
         the messages decide (no clock), so a replay chooses what the node chose."""

@@ -32,6 +32,14 @@ def pose_of(msg) -> tuple[int, tuple[float, float, float, float]]:
                                         yaw_of(q.x, q.y, q.z, q.w))
 
 
+def set_pose(pose, x: float, y: float, z: float, yaw: float) -> None:
+    """Fills a geometry_msgs/Pose: a position and a heading about z."""
+    p, q = pose.position, pose.orientation
+    p.x, p.y, p.z = float(x), float(y), float(z)
+    q.x = q.y = 0.0
+    q.z, q.w = float(np.sin(yaw / 2)), float(np.cos(yaw / 2))
+
+
 def pose_message(pose_type: str, x: float, y: float, z: float, yaw: float, frame: str,
                  stamp, child_frame: str = "base_link"):
     """A localisation message of pose_type (what a Husky's AMCL or odometry sends)."""
@@ -45,9 +53,7 @@ def pose_message(pose_type: str, x: float, y: float, z: float, yaw: float, frame
 
         msg = PoseWithCovarianceStamped()
     msg.header.frame_id, msg.header.stamp = frame, stamp
-    p, q = msg.pose.pose.position, msg.pose.pose.orientation
-    p.x, p.y, p.z = float(x), float(y), float(z)
-    q.z, q.w = float(np.sin(yaw / 2)), float(np.cos(yaw / 2))
+    set_pose(msg.pose.pose, x, y, z, yaw)
     return msg
 
 
@@ -107,7 +113,6 @@ def sp_path(points, frame: str, stamp, z: float):
     for x, y in points:
         pose = PoseStamped()
         pose.header = msg.header
-        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = float(x), float(y), z
-        pose.pose.orientation.w = 1.0
+        set_pose(pose.pose, x, y, z, 0.0)
         msg.poses.append(pose)
     return msg

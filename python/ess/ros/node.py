@@ -31,7 +31,7 @@ from ess.control.interfaces import Cloud, Joy
 from ess.journal import Journal
 from ess.ros.intake import CloudIntake
 from ess.ros.messages import pose_of
-from ess.ros.pointcloud2 import ros_cloud
+from ess.ros.pointcloud2 import ros_cloud, stamp_ns
 
 # Every journal line, for a late subscriber too (a recorder, RViz): a mission writes a few
 # thousand.
@@ -67,13 +67,14 @@ def pose_msg_type(config: Config):
 class PublishingJournal(Journal):
     """The mission journal; every line also goes out on the events topic as JSON."""
 
-    def __init__(self, path, publisher):
+    def __init__(self, path, node: EssNode):
         super().__init__(path)
-        self.publisher = publisher
+        self.node = node
 
     def write(self, event: str, **fields) -> dict:
         record = super().write(event, **fields)
-        self.publisher.publish(String(data=json.dumps(record)))
+        node = self.node
+        node.say(node.events_pub, node.ros.events_topic, String(data=json.dumps(record)))
         return record
 
 
@@ -137,8 +138,6 @@ class EssNode(Node):
         return out
 
     def _on_cloud(self, msg: PointCloud2) -> None:
-        from ess.ros.pointcloud2 import stamp_ns
-
         self.intake.add_cloud(stamp_ns(msg.header.stamp), msg)
         if self._record:
             self._record(self.ros.lidar_topic, msg)
@@ -209,7 +208,13 @@ class EssNode(Node):
 
     # --- telling -------------------------------------------------------------------------
     def publish_state(self, state: str) -> None:
-        self.state_pub.publish(String(data=state))
+        self.say(self.state_pub, self.ros.state_topic, String(data=state))
+
+    def say(self, publisher, topic: str, msg) -> None:
+        """Publishes on `topic` (the publisher's), and records it too while recording."""
+        publisher.publish(msg)
+        if self._record:
+            self._record(topic, msg)
 
     def latched_publish(self, what: str, msg) -> None:
         """Publishes on the topic of `what` (grid, path, markers, dynamic, static), latched
@@ -228,7 +233,6 @@ class EssNode(Node):
         from ess.ros.bag import BagRecorder
         from ess.ros.messages import recorded_topics
 
-        ros = self.ros
         recorder = BagRecorder(path, storage)
         for topic, msgtype in recorded_topics(self.config).items():
             recorder.add_topic(topic, msgtype)
@@ -237,9 +241,6 @@ class EssNode(Node):
             recorder.write(topic, self.ros_now_ns(), serialize_message(msg))
 
         self._record = write
-        for pub, topic in ((self.state_pub, ros.state_topic), (self.events_pub, ros.events_topic)):
-            publish = pub.publish
-            pub.publish = lambda msg, _p=publish, _t=topic: (_p(msg), write(_t, msg))
         return recorder
 
     def model_cloud(self, centres: np.ndarray):

@@ -27,6 +27,7 @@ from ess.planning.nbs import NbsPhase
 from ess.ros.bag import read_bag
 from ess.ros.intake import CloudIntake
 from ess.ros.messages import POSE_TYPES, pose_of
+from ess.ros.pointcloud2 import stamp_ns
 
 CLOUD_TYPE = "sensor_msgs/msg/PointCloud2"
 SAME_M = 1e-6  # decisions whose targets differ by less are the same
@@ -65,16 +66,10 @@ class _Feed:
                 return None
             if m.topic == self.pose:
                 self.intake.add_pose(*pose_of(m.msg))
-            elif self._stamp(m.msg) >= self.first_ns:  # earlier ones never reached the node
-                self.intake.add_cloud(self._stamp(m.msg), m.msg)
+            elif stamp_ns(m.msg.header) >= self.first_ns:  # earlier ones never reached it
+                self.intake.add_cloud(stamp_ns(m.msg.header), m.msg)
             self.ready = self.intake.ready()
         return self.ready.pop(0)
-
-    @staticmethod
-    def _stamp(msg) -> int:
-        from ess.ros.pointcloud2 import stamp_ns
-
-        return stamp_ns(msg.header.stamp)
 
 
 def replay(bag, out, config_path=None) -> dict:

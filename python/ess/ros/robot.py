@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +52,13 @@ class _UsedClouds:
                 self.journal.write("first_cloud", stamp_ns=cloud.stamp_ns, t=cloud.t)
             self.ply.append(cloud.points)
         return out
+
+
+def _spin_for(executor, seconds: float) -> None:
+    """Lets the callbacks run for a while (answers and messages still on their way)."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
 
 
 def _spin_until(executor, done, timeout_s: float, signals: StopSignals) -> bool:
@@ -98,7 +106,7 @@ def run_robot(prior_path: Path, out: Path, config: Config, seed: int = 0,
                              path=f"topic {config.ros.pose_topic}", field=config.ros.pose_type)
         out.mkdir(parents=True, exist_ok=True)  # only now: no folder for a robot never seen
         save_config(config, out / "config.yaml")
-        journal = PublishingJournal(out / "journal.jsonl", node.events_pub)
+        journal = PublishingJournal(out / "journal.jsonl", node)
         node.journal = nav.journal = journal
         x, y, _ = node.pose()
         journal.write("setup", seed=seed, prior=str(prior_path), resolution=prior.resolution,
@@ -136,13 +144,11 @@ class RobotMission:
         pk = []
         sps = config.planner.sps if pk_sps is None else pk_sps
         if sps > 0:
-            from dataclasses import replace
-
             cfg = replace(config, planner=replace(config.planner, sps=sps))
             result = run_plan(prior_path, self.out / "plan", cfg, start=start,
                               progress=progress)
             pk = [(sp.x, sp.y) for sp in result.plan.scanning_positions]
-        self.planned = list(pk)
+        self.planned = pk  # the controller keeps its own copy to pop from
         phase = NbsPhase(config, self.prior.resolution, self.prior.floor_z, start, self.rng)
         lidar = _UsedClouds(node, self.lidar_ply, self.journal)
         robot = RobotInterfaces(navigation=self.nav, scanner=node, lidar=lidar,
@@ -153,7 +159,7 @@ class RobotMission:
         bar = tqdm(total=c.max_sps, desc="mission", unit="scan", disable=not progress)
         reason = None
         try:
-            _spin_until(self.executor, lambda: False, 0.2, signals)  # the clock after planning
+            _spin_for(self.executor, 0.2)  # the clock as it is after planning
             node.t0_ns = node.ros_now_ns()  # mission time 0: the first scan starts now
             c.start()
             self._timer = node.create_timer(1.0 / config.ros.step_rate_hz, self._tick,
@@ -174,7 +180,7 @@ class RobotMission:
     # --- every tick ----------------------------------------------------------------------
     def _tick(self) -> None:
         c = self.controller
-        if c.done or self._timer.is_canceled():
+        if c.done:
             return
         c.step()
         if c.state is not self._state:
@@ -191,9 +197,7 @@ class RobotMission:
         """Stop the robot where it is, let the cancel go out, and say why in the journal."""
         self._timer.cancel()  # no step after this
         self.nav.cancel()
-        end = time.monotonic() + STOP_GRACE_S
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.05)
+        _spin_for(self.executor, STOP_GRACE_S)
         c = self.controller
         self.journal.write("stop", reason=reason, scans=c.scans, t=self.node.now(),
                            clouds=c.phase.clouds, state=c.state.value)
@@ -214,8 +218,7 @@ class RobotMission:
     def _publish_sps(self) -> None:
         from ess.ros.messages import sp_markers
 
-        events = read_journal(self.out / "journal.jsonl")
-        visited = [(e["x"], e["y"]) for e in events if e["event"] == "scan"]
+        visited = [(x, y) for x, y, _ in self.controller.phase.scans]
         node = self.node
         node.latched_publish("markers", sp_markers(
             self.planned, visited, self.config.ros.map_frame, node.get_clock().now().to_msg(),
@@ -231,9 +234,7 @@ class RobotMission:
     # --- the end ---------------------------------------------------------------------------
     def _finish(self) -> None:
         node, out = self.node, self.out
-        end = time.monotonic() + STOP_GRACE_S / 2  # the poses still on their way
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.05)
+        _spin_for(self.executor, STOP_GRACE_S / 2)  # the poses still on their way
         last = node.intake.poses.latest()
         if last is not None:
             node.trajectory.append((node.now(), last[0], last[1], last[3]))

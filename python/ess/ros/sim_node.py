@@ -21,7 +21,6 @@ import json
 import math
 import time
 
-import numpy as np
 from geometry_msgs.msg import Twist
 from nav2_msgs.action import NavigateToPose
 from nav2_msgs.srv import ClearEntireCostmap
@@ -32,14 +31,15 @@ from rclpy.serialization import serialize_message
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Joy as JoyMsg
+from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 
 from ess.config import Config
 from ess.control import Teleop
 from ess.control.interfaces import NavStatus
 from ess.ros.intake import CloudIntake, to_sensor
-from ess.ros.messages import pose_message
-from ess.ros.node import EVENTS_KEPT, latched
+from ess.ros.messages import pose_message, set_pose
+from ess.ros.node import EVENTS_KEPT, latched, pose_msg_type
 from ess.ros.pointcloud2 import ros_cloud, stamp_msg
 from ess.sim.operator_script import JoyEvent, ScriptedOperator
 
@@ -67,10 +67,8 @@ class SimRobotNode(Node):
         self.scans = 0
         reliable = QoSProfile(depth=max(ros.lidar_depth, 10),
                               reliability=ReliabilityPolicy.RELIABLE)
-        self.lidar_pub = self.create_publisher(type(ros_cloud(np.zeros((0, 3)), "", 0)),
-                                               ros.lidar_topic, reliable)
-        self.pose_pub = self.create_publisher(type(self._pose_msg(0, (0, 0, 0, 0))),
-                                              ros.pose_topic, 50)
+        self.lidar_pub = self.create_publisher(PointCloud2, ros.lidar_topic, reliable)
+        self.pose_pub = self.create_publisher(pose_msg_type(config), ros.pose_topic, 50)
         self.joy_pub = self.create_publisher(JoyMsg, ros.joy_topic, 50)
         self.clock_pub = self.create_publisher(Clock, "/clock", 10)
         self.create_subscription(Twist, ros.cmd_vel_topic, self._on_twist, 10)
@@ -85,7 +83,7 @@ class SimRobotNode(Node):
         self._handle = None
         self._wall0 = time.monotonic()
         self._sim0 = sim.now()
-        self._next_pose = self._next_clock = 0.0
+        self._next_pose = self._next_clock = self._next_joy = 0.0
         self._joy_sent = None
 
     # --- time ----------------------------------------------------------------------------
@@ -134,11 +132,7 @@ class SimRobotNode(Node):
     def _publish_cloud(self, cloud) -> None:
         """The pose at the cloud's stamp first, then the cloud in the sensor's frame."""
         sensor = cloud.sensor_pose
-        ox, oy, oz, oyaw = self.frames.mount
-        yaw = math.remainder(sensor[3] - oyaw, 2 * math.pi)
-        c, s = math.cos(yaw), math.sin(yaw)
-        base = (sensor[0] - (c * ox - s * oy), sensor[1] - (s * ox + c * oy), sensor[2] - oz, yaw)
-        self._publish_pose(cloud.t, base)
+        self._publish_pose(cloud.t, self.frames.base_pose(sensor))
         stamp = self.stamp_ns(cloud.t)
         msg = ros_cloud(to_sensor(cloud.points, sensor), "os_sensor", stamp, self.layout)
         self.lidar_pub.publish(msg)
@@ -174,8 +168,6 @@ class SimRobotNode(Node):
         msg.header.stamp = stamp_msg(stamp)
         self.joy_pub.publish(msg)
         self._record(self.ros.joy_topic, stamp, msg)
-
-    _next_joy = 0.0
 
     def _on_twist(self, msg: Twist) -> None:
         self.sim.drive(msg.linear.x, msg.angular.z)
@@ -234,9 +226,7 @@ class SimRobotNode(Node):
             fb.navigation_time.sec, fb.navigation_time.nanosec = int(t), int(t % 1 * 1e9)
             x, y, yaw = self.sim.pose()
             fb.current_pose.header.frame_id = self.ros.map_frame
-            fb.current_pose.pose.position.x, fb.current_pose.pose.position.y = x, y
-            fb.current_pose.pose.orientation.z = math.sin(yaw / 2)
-            fb.current_pose.pose.orientation.w = math.cos(yaw / 2)
+            set_pose(fb.current_pose.pose, x, y, 0.0, yaw)
             handle.publish_feedback(fb)
 
     # --- recording -----------------------------------------------------------------------
