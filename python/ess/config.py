@@ -213,6 +213,14 @@ class RosConfig:
 
 
 @dataclass(frozen=True)
+class MissionConfig:
+    """What plays the mission (config/mission.yaml has the reasons)."""
+
+    planner: Literal["ess", "frontier"]  # ESS (PK + NBS static scans) or the §4.1 baseline
+    mode: Literal["robot", "point"]  # the Husky in the hall, or §4.2's point robot
+
+
+@dataclass(frozen=True)
 class Config:
     planner: PlannerConfig
     robot: RobotConfig
@@ -222,11 +230,12 @@ class Config:
     control: ControlConfig
     teleop: TeleopConfig
     ros: RosConfig
+    mission: MissionConfig
 
 
 SECTIONS = {"planner": PlannerConfig, "robot": RobotConfig, "nbs": NbsConfig, "tls": ScannerConfig,
             "lidar": ScannerConfig, "control": ControlConfig, "teleop": TeleopConfig,
-            "ros": RosConfig}
+            "ros": RosConfig, "mission": MissionConfig}
 _ORDERED = {ScannerConfig: [("min_range_m", "max_range_m"), ("v_min_deg", "v_max_deg")]}
 _LIMITS = {"gt": (operator.gt, ">"), "ge": (operator.ge, ">="), "le": (operator.le, "<=")}
 _CLI = "command line"
@@ -379,7 +388,7 @@ def load_config(path: str | Path | None = None, overrides: Mapping | None = None
     if not isinstance(scanners, dict) or not isinstance(scanners.get("presets"), dict):
         raise InputError("expected a mapping with 'presets', 'tls', 'lidar'", path=scanners_path)
     layers = _Layers(scanners["presets"], scanners_path)
-    for section in ("planner", "robot", "nbs", "control", "teleop", "ros"):
+    for section in ("planner", "robot", "nbs", "control", "teleop", "ros", "mission"):
         layers.section(section, _read_yaml(config_path(f"{section}.yaml")),
                        config_path(f"{section}.yaml"))
     for section in ("tls", "lidar"):

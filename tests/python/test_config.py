@@ -7,6 +7,7 @@ import math
 import pytest
 import yaml
 from ess.config import (
+    SECTIONS,
     Config,
     ScannerConfig,
     config_to_dict,
@@ -154,7 +155,7 @@ def test_config_to_dict_round_trips_through_yaml(tmp_path):
     c = load_config(overrides={"planner.sps": 7, "planner.z_band": [0.2, 1.1], "tls": "BLK360-0.11",
                                "planner.floor_z": -0.3, "robot.inflation_radius_m": 0.8})
     d = config_to_dict(c)
-    assert set(d) == {"planner", "robot", "nbs", "tls", "lidar", "control", "teleop", "ros"}
+    assert set(d) == set(SECTIONS)
     assert d["planner"]["z_band"] == [0.2, 1.1]
     assert yaml.safe_load(yaml.safe_dump(d)) == d
     path = save_config(c, tmp_path / "mission" / "config.yaml")
