@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ess import __version__
 from ess.errors import InputError
+from ess.evaluation import commands as evaluation_commands
 from ess.ros import commands as ros_commands
 
 # Reference cloud density of the demo hall: 400 points/m² (one per 5 × 5 cm) keeps the folder
@@ -111,6 +112,7 @@ def _parser() -> argparse.ArgumentParser:
     project.add_argument("--floor-z", type=float, help="floor height (default: detected)")
 
     ros_commands.add_parsers(sub, _positive)
+    evaluation_commands.add_parsers(sub)
 
     demo = sub.add_parser("demo", help="build the bundled sample hall and run a whole mission "
                                        "in it (15 PK + 25 NBS scans)")
@@ -301,6 +303,7 @@ COMMANDS = {
     ("map", "project"): _cmd_map_project,
     ("demo", None): _cmd_demo,
     **ros_commands.COMMANDS,
+    **evaluation_commands.COMMANDS,
 }
 
 

@@ -221,6 +221,25 @@ class MissionConfig:
 
 
 @dataclass(frozen=True)
+class EvaluationConfig:
+    """Scoring gathered data (§3.6.2); config/evaluation.yaml has every value's reason."""
+
+    thresholds_m: tuple[float, float, float, float]
+    borders_m: tuple[float, float, float]
+    density_within_m: tuple[float, float, float]
+    density_max_m: float = _rule(gt=0)
+    heatmap_cell_m: float = _rule(gt=0)
+    crop_margin_m: float = _rule(ge=0)
+    icp_schedule_m: tuple[float, float, float]
+    icp_max_iterations: int = _rule(ge=1)
+    source_voxel_m: float = _rule(gt=0)
+    max_target_points: int = _rule(ge=100)
+    min_points: int = _rule(ge=1)
+    inlier_m: float = _rule(gt=0)
+    min_observed: float = _rule(ge=0, le=1)
+
+
+@dataclass(frozen=True)
 class Config:
     planner: PlannerConfig
     robot: RobotConfig
@@ -231,11 +250,13 @@ class Config:
     teleop: TeleopConfig
     ros: RosConfig
     mission: MissionConfig
+    evaluation: EvaluationConfig
 
 
 SECTIONS = {"planner": PlannerConfig, "robot": RobotConfig, "nbs": NbsConfig, "tls": ScannerConfig,
             "lidar": ScannerConfig, "control": ControlConfig, "teleop": TeleopConfig,
-            "ros": RosConfig, "mission": MissionConfig}
+            "ros": RosConfig, "mission": MissionConfig,
+            "evaluation": EvaluationConfig}
 _ORDERED = {ScannerConfig: [("min_range_m", "max_range_m"), ("v_min_deg", "v_max_deg")]}
 _LIMITS = {"gt": (operator.gt, ">"), "ge": (operator.ge, ">="), "le": (operator.le, "<=")}
 _CLI = "command line"
@@ -388,7 +409,8 @@ def load_config(path: str | Path | None = None, overrides: Mapping | None = None
     if not isinstance(scanners, dict) or not isinstance(scanners.get("presets"), dict):
         raise InputError("expected a mapping with 'presets', 'tls', 'lidar'", path=scanners_path)
     layers = _Layers(scanners["presets"], scanners_path)
-    for section in ("planner", "robot", "nbs", "control", "teleop", "ros", "mission"):
+    for section in ("planner", "robot", "nbs", "control", "teleop", "ros", "mission",
+                    "evaluation"):
         layers.section(section, _read_yaml(config_path(f"{section}.yaml")),
                        config_path(f"{section}.yaml"))
     for section in ("tls", "lidar"):

@@ -19,3 +19,15 @@ def write_trajectory(rows, path: Path) -> None:
     with atomic_path(path) as tmp:
         lines = ["t,x,y,yaw"] + [f"{t:.2f},{x:.3f},{y:.3f},{yaw:.4f}" for t, x, y, yaw in rows]
         tmp.write_text("\n".join(lines) + "\n")
+
+
+LOCALISATION_COLUMNS = ["t", "x_true", "y_true", "z_true", "yaw_true", "x", "y", "z", "yaw"]
+
+
+def write_localisation(rows, path: Path) -> None:
+    """localisation.csv: at every LiDAR cloud the true pose and the believed one (x, y, z,
+    yaw; what the maps were built from). Only a simulation knows the truth."""
+    with atomic_path(path) as tmp:
+        lines = [",".join(LOCALISATION_COLUMNS)]
+        lines += [f"{r[0]:.3f}," + ",".join(f"{v:.5f}" for v in r[1:]) for r in rows]
+        tmp.write_text("\n".join(lines) + "\n")

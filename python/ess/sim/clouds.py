@@ -3,7 +3,9 @@ ess.pointcloud, shared with the NBS phase).
 
 `PlyWriter` appends clouds scan after scan to a hidden file beside the target (lidar.ply,
 tls.ply of a mission) in the reference cloud's format (float x, y, z, int object_id, so
-`ess.world.reference.read_ply` reads it) and renames it into place on `close()`: the target
+`ess.world.reference.read_ply` reads it), with `scans=True` one more `int scan` property (the
+0-based index of the TLS scan a point came from: the evaluation scores the first k scans of a
+mission, §4.3), and renames it into place on `close()`: the target
 never exists half-written. The header has a fixed length (a padding comment absorbs the digits
 of the count), so `flush()` patches the count in place and the hidden file is a valid PLY
 after every flush.
@@ -18,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ess.fileio import Transactional
-from ess.world.reference import PLY_DTYPE
+from ess.world.reference import PLY_DTYPE, PLY_SCAN_DTYPE
 
 NO_OBJECT = np.iinfo(np.int32).min  # object id of a point that belongs to no known object
 _COUNT_DIGITS = 20  # room in the header for any int64 count
@@ -27,8 +29,10 @@ _COUNT_DIGITS = 20  # room in the header for any int64 count
 class PlyWriter(Transactional):
     """Appends clouds to `path` (written under a hidden name, renamed into place by close())."""
 
-    def __init__(self, path: str | os.PathLike, comment: str = "ESS simulated cloud"):
+    def __init__(self, path: str | os.PathLike, comment: str = "ESS simulated cloud",
+                 scans: bool = False):
         self.path = Path(path)
+        self.dtype = PLY_SCAN_DTYPE if scans else PLY_DTYPE
         self.path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".partial",
                                    dir=self.path.parent)
@@ -49,10 +53,13 @@ class PlyWriter(Transactional):
                 f"comment {' ' * (_COUNT_DIGITS - len(n))}\n"  # keeps the header's length
                 f"element vertex {n}\n"
                 "property float x\nproperty float y\nproperty float z\nproperty int object_id\n"
+                + "property int scan\n" * ("scan" in self.dtype.names) +
                 "end_header\n").encode("ascii")
 
-    def append(self, points: np.ndarray, object_ids: np.ndarray | None = None) -> int:
-        """Writes the finite points (ids default to NO_OBJECT); returns how many were written."""
+    def append(self, points: np.ndarray, object_ids: np.ndarray | None = None,
+               scan: int = -1) -> int:
+        """Writes the finite points (ids default to NO_OBJECT; `scan` is stored only by a
+        writer made with scans=True); returns how many were written."""
         if self._file.closed:
             raise ValueError(f"{self.path}: the writer is closed")
         pts = np.asarray(points, np.float64).reshape(-1, 3)
@@ -61,9 +68,11 @@ class PlyWriter(Transactional):
         if len(ids) != len(pts):
             raise ValueError(f"{len(pts)} points but {len(ids)} object ids")
         ok = np.isfinite(pts).all(axis=1)
-        body = np.empty(int(ok.sum()), PLY_DTYPE)
+        body = np.empty(int(ok.sum()), self.dtype)
         body["x"], body["y"], body["z"] = pts[ok, 0], pts[ok, 1], pts[ok, 2]
         body["object_id"] = ids[ok]
+        if "scan" in self.dtype.names:
+            body["scan"] = scan
         self._file.seek(0, os.SEEK_END)
         body.tofile(self._file)
         self.count += len(body)

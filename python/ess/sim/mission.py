@@ -22,7 +22,7 @@ from ess.evaluation.coverage import CoverageRow, append_row, plot_coverage, read
 from ess.evaluation.similarity import compare, compare_points
 from ess.journal import Journal, read_journal
 from ess.keys import centre, unpack_keys
-from ess.mission_files import write_models, write_trajectory
+from ess.mission_files import write_localisation, write_models, write_trajectory
 from ess.planning.nbs import NbsPhase
 from ess.sim.clouds import PlyWriter
 from ess.sim.ground_truth import GroundTruth
@@ -53,7 +53,7 @@ class SimMission:
         self.rng = np.random.default_rng(seed)
         self.progress = progress
         self.journal = Journal(self.out / "journal.jsonl")
-        self.robot = SimRobot(truth, config, self.rng, PlyWriter(self.out / "tls.ply"),
+        self.robot = SimRobot(truth, config, self.rng, PlyWriter(self.out / "tls.ply", scans=True),
                               PlyWriter(self.out / "lidar.ply"), blockers)
         if joy_events:
             self.robot.operator = ScriptedOperator(joy_events, Teleop(config.teleop),
@@ -129,6 +129,7 @@ class SimMission:
         self.robot.lidar_ply.close()
         trajectory = self.robot.trajectory
         write_trajectory(trajectory, self.out / "trajectory.csv")
+        write_localisation(self.robot.localisation, self.out / "localisation.csv")
         csv = self.out / "coverage.csv"
         rows = read_rows(csv) if csv.is_file() else []
         plot_coverage(rows, self.out / "coverage.png", title=f"{self.truth.name}: similarity")

@@ -62,6 +62,10 @@ class SimRobot:
         self.operator = None  # a ScriptedOperator, or None: no pad
         self.tls_keys = np.zeros(0, np.int64)  # sorted packed keys of the TLS points' voxels
         self.trajectory = [(0.0, *self.body.pose)]  # (t, x, y, yaw), true
+        # (t, true x y z yaw, believed x y z yaw) of every LiDAR cloud: the localisation
+        # error the maps were built with (Fig. 4.5); a simulation has the truth to compare.
+        self.localisation: list[tuple] = []
+        self.tls_scans = 0
         self.cleared_maps = 0
         self._clouds: list[Cloud] = []
         self._drive: Drive | None = None  # the drive being played
@@ -108,6 +112,9 @@ class SimRobot:
         is (as a mapping stack would)."""
         points, origin = self.lidar_model.scan(self.truth, true_pose[:3], self.rng,
                                                reported_pose=believed[:3])
+        z = float(origin[2])  # the simulated localisation has no error in z
+        self.localisation.append((t, *true_pose[:2], z, true_pose[2], *believed[:2], z,
+                                  believed[2]))
         # Thinned here, once, to the voxel size the NBS phase thins to anyway (a centroid
         # stays in its voxel, so the phase keeps these points as they are): a 230k-point
         # cloud is sorted once, not twice, and lidar.ply holds what the model was built from.
@@ -129,9 +136,10 @@ class SimRobot:
         other afterwards, so their points stay where they were measured)."""
         x, y = self.body.xy
         z = self.truth.floor_z + self.config.tls.height_m
-        points, _ = self.tls_model.scan(self.truth, (x, y, z), self.rng)
+        points, ids = self.tls_model.scan(self.truth, (x, y, z), self.rng)
         if self.tls_ply is not None:
-            self.tls_ply.append(points)
+            self.tls_ply.append(points, ids, scan=self.tls_scans)
+        self.tls_scans += 1
         if len(points):  # the gathered TLS data, as the voxels its points fall in
             keys = pack_keys(coord_to_key(points, self.truth.resolution))
             self.tls_keys = np.union1d(self.tls_keys, keys)

@@ -25,6 +25,8 @@ from ess.keys import KEY_OFFSET, coord_to_key
 
 # One row of the PLY body; the names are the PLY property names.
 PLY_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("object_id", "<i4")])
+# A mission's tls.ply: the same plus the 0-based index of the scan each point came from.
+PLY_SCAN_DTYPE = np.dtype(PLY_DTYPE.descr + [("scan", "<i4")])
 _CHUNK_POINTS = 2_000_000  # bounds the float64 temporaries to ~100 MB
 # voxelize_triangles tests voxel boxes shifted down by 1e-9 voxel: a point that close below a
 # voxel face belongs to the voxel above. So a sample's intended key is the voxelizer's, which
@@ -131,9 +133,8 @@ def write_ply(path: str | os.PathLike, points: np.ndarray, ids: np.ndarray) -> i
     return len(header) + body.nbytes
 
 
-def read_ply(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
-    """Reads a cloud written by write_ply: (points (N,3) float32, ids (N,) int32)."""
-    path = Path(path)
+def _read_body(path: Path) -> np.ndarray:
+    """The vertex rows of a PLY written by ESS (x,y,z,object_id[,scan]) as a structured array."""
     with open(path, "rb") as f:
         header = b""
         while not header.endswith(b"end_header\n"):
@@ -141,12 +142,33 @@ def read_ply(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
             if not line:
                 raise InputError("not a PLY file (no end_header)", path=path)
             header += line
-        lines = header.decode("ascii").splitlines()
-        if "format binary_little_endian 1.0" not in lines or "property int object_id" not in lines:
-            raise InputError("expected a binary little-endian PLY with x,y,z,object_id", path=path)
-        n = next(int(ln.split()[2]) for ln in lines if ln.startswith("element vertex"))
-        body = np.fromfile(f, PLY_DTYPE, count=n)
+        lines = header.decode("ascii", errors="replace").splitlines()
+        props = [ln.split()[2] for ln in lines if ln.startswith("property ")]
+        dtype = {tuple(PLY_DTYPE.names): PLY_DTYPE,
+                 tuple(PLY_SCAN_DTYPE.names): PLY_SCAN_DTYPE}.get(tuple(props))
+        if "format binary_little_endian 1.0" not in lines or dtype is None:
+            raise InputError("expected a binary little-endian PLY with x,y,z,object_id[,scan]",
+                             path=path)
+        try:
+            n = next(int(ln.split()[2]) for ln in lines if ln.startswith("element vertex"))
+        except (StopIteration, ValueError, IndexError):
+            raise InputError("PLY header has no vertex count", path=path) from None
+        body = np.fromfile(f, dtype, count=n)
     if len(body) != n:
         raise InputError(f"truncated PLY: {len(body)} of {n} points", path=path)
+    return body
+
+
+def read_ply(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
+    """Reads a cloud written by write_ply or PlyWriter: (points (N,3) float32, ids (N,) int32)."""
+    body = _read_body(Path(path))
     points = np.stack([body["x"], body["y"], body["z"]], axis=1)
     return points, body["object_id"].astype(np.int32)
+
+
+def read_scans_ply(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """(points, ids, scan index per point or None when the file has none) of an ESS PLY."""
+    body = _read_body(Path(path))
+    points = np.stack([body["x"], body["y"], body["z"]], axis=1)
+    scan = body["scan"].astype(np.int32) if "scan" in body.dtype.names else None
+    return points, body["object_id"].astype(np.int32), scan
