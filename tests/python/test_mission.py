@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from ess.config import load_config
+from ess.evaluation.localisation import read_localisation
 from ess.journal import read_journal
 from ess.maps import OccupancyMap
 from ess.planning.nbs.operator_filter import operator_mask
@@ -178,6 +179,11 @@ def test_pose_noise_reaches_the_journal(hall, tmp_path):
     scans = [e for e in read_journal(tmp_path / "m" / "journal.jsonl") if e["event"] == "scan"]
     error = [np.hypot(e["x"] - e["x_true"], e["y"] - e["y_true"]) for e in scans]
     assert len(scans) == 3 and all(0 < d < 0.3 for d in error)
+    # localisation.csv: the pose of every LiDAR cloud, believed and true (Fig. 4.5)
+    loc = read_localisation(tmp_path / "m" / "localisation.csv")
+    assert len(loc.t) >= 10
+    assert loc.summary()["x"]["rms"] == pytest.approx(0.05, rel=0.5)
+    assert np.abs(loc.error[:, 2]).max() == 0.0  # the simulated localisation has no z error
     simulate(hall, tmp_path / "exact", config(**{**overrides, "robot.pose_noise_xy_m": 0.0}),
              None, seed=2, progress=False)
     scans = [e for e in read_journal(tmp_path / "exact" / "journal.jsonl")
