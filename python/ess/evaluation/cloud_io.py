@@ -181,10 +181,11 @@ class _Gather:
         return GatheredCloud(self.points, self.scan, self.object_id, self.path)
 
 
-def _first_line(ex: BaseException) -> str:
-    """The library's message without the debug dump libE57 appends."""
+def _unreadable(kind: str, path: Path, ex: BaseException) -> InputError:
+    """The library's complaint in one line (libE57 appends a debug dump), naming the file."""
     text = str(ex).strip()
-    return (text.splitlines()[0] if text else type(ex).__name__).strip()
+    said = (text.splitlines()[0] if text else type(ex).__name__).strip()
+    return InputError(f"corrupt or truncated {kind} file ({said})", path=path)
 
 
 # ---------------------------------------------------------------------------------------- E57
@@ -203,7 +204,7 @@ def _read_e57(path: Path, max_points: int | None) -> GatheredCloud:
             for index, header in enumerate(headers):
                 _read_e57_scan(e57, header, index, path, thin, gather)
     except libe57.E57Exception as ex:
-        raise InputError(f"not a readable E57 file ({_first_line(ex)})", path=path) from None
+        raise _unreadable("E57", path, ex) from None
     return gather.finish()
 
 
@@ -287,6 +288,12 @@ def _read_las(path: Path, max_points: int | None) -> GatheredCloud:
         with laspy.open(path) as las:  # LAZ through lazrs (in parallel when it can)
             header = las.header
             total = header.point_count
+            if not header.are_points_compressed:  # a clearer message than numpy's
+                room = ((path.stat().st_size - header.offset_to_point_data)
+                        // header.point_format.size)
+                if room < total:
+                    raise InputError(f"holds {max(room, 0)} of the {total} points its header "
+                                     "announces (truncated?)", path=path)
             scale, offset = np.asarray(header.scales), np.asarray(header.offsets)
             thin = _Thinning(total, max_points)
             # point_source_id is 16 bit: keep it raw, rank it once all is read
@@ -304,7 +311,7 @@ def _read_las(path: Path, max_points: int | None) -> GatheredCloud:
                            transform=transform)
                 done += len(rec)
     except _LAS_ERRORS as ex:
-        raise InputError(f"not a readable LAS/LAZ file ({_first_line(ex)})", path=path) from None
+        raise _unreadable("LAS/LAZ", path, ex) from None
     if done != total:
         raise InputError(f"holds {done} of the {total} points its header announces "
                          "(truncated?)", path=path)
@@ -334,7 +341,7 @@ def _read_pcd(path: Path, max_points: int | None) -> GatheredCloud:
     try:
         pcd = pypcd4.PointCloud.from_path(path)
     except _PCD_ERRORS as ex:
-        raise InputError(f"not a readable PCD file ({_first_line(ex)})", path=path) from None
+        raise _unreadable("PCD", path, ex) from None
     body, meta = pcd.pc_data, pcd.metadata
     if len(body) != meta.points:
         raise InputError(f"holds {len(body)} of the {meta.points} points its header "
@@ -364,7 +371,7 @@ def _read_ply(path: Path, max_points: int | None) -> GatheredCloud:
         return _gather_table(path, element.data, [p.name for p in element.properties],
                              max_points)
     except _PLY_ERRORS as ex:
-        raise InputError(f"not a readable PLY file ({_first_line(ex)})", path=path) from None
+        raise _unreadable("PLY", path, ex) from None
 
 
 def _has_xyz(element: plyfile.PlyElement) -> bool:
