@@ -90,8 +90,7 @@ def read_cloud(path: str | os.PathLike, max_points: int | None = None) -> Gather
     if not path.is_file():
         raise InputError("no such file" if not path.exists() else "not a file", path=path)
     cloud = readers[suffix](path, max_points)
-    log.info("%s: %d points%s", path, len(cloud),
-             "" if cloud.scan is None else f" from {len(np.unique(cloud.scan))} scans")
+    log.info("%s: %d points", path, len(cloud))
     return cloud
 
 
@@ -135,10 +134,12 @@ class _Gather:
 
     def add(self, xyz: Sequence[np.ndarray], keep: np.ndarray | None = None,
             scan: np.ndarray | int | None = None, object_id: np.ndarray | None = None,
-            transform: Callable[[np.ndarray], None] | None = None) -> None:
+            transform: Callable[[np.ndarray], None] | None = None,
+            finite: bool = False) -> None:
         """Appends the rows `keep` (indices or mask; None = all) of one chunk.
 
-        transform(block) moves the (m,3) float64 block into the world frame in place.
+        transform(block) moves the (m,3) float64 block into the world frame in place;
+        finite=True skips the check for non-finite rows (integer coordinates: LAS).
         """
         if keep is not None:
             xyz = [c[keep] for c in xyz]
@@ -153,8 +154,8 @@ class _Gather:
             block[:, axis] = xyz[axis]
         if transform is not None:
             transform(block)
-        ok = np.isfinite(block).all(axis=1)
-        kept = int(ok.sum())
+        ok = None if finite else np.isfinite(block).all(axis=1)
+        kept = m if ok is None else int(ok.sum())
         if kept < m:  # rare: compact the block instead of masking every chunk
             self.nonfinite += m - kept
             block[:kept] = block[ok]
@@ -224,14 +225,17 @@ def _e57_pose(header: pye57.ScanHeader, index: int,
     w, x, y, z = (value("rotation", k, d) for k, d in (("w", 1.0), ("x", 0.0), ("y", 0.0),
                                                        ("z", 0.0)))
     try:  # scipy wants scalar-last and normalises
-        r_t = Rotation.from_quat([x, y, z, w]).as_matrix().T
+        rot = Rotation.from_quat([x, y, z, w]).as_matrix()
     except ValueError:
         raise InputError(f"scan {index} has a zero rotation quaternion", path=path) from None
     t = np.array([value("translation", k, 0.0) for k in "xyz"])
 
     def transform(block: np.ndarray) -> None:
-        block[:] = block @ r_t  # local -> file frame: p' = R p + t
-        block += t
+        # local -> file frame, p' = R p + t, column by column: a (m,3) @ (3,3) matmul goes
+        # through BLAS threads and was ten times slower on a busy machine
+        x, y, z = (block[:, i].copy() for i in range(3))
+        for i in range(3):
+            block[:, i] = rot[i, 0] * x + rot[i, 1] * y + rot[i, 2] * z + t[i]
 
     return transform
 
@@ -308,7 +312,7 @@ def _read_las(path: Path, max_points: int | None) -> GatheredCloud:
                 rec = chunk.array
                 keep = thin.pick(len(rec))
                 gather.add([rec["X"], rec["Y"], rec["Z"]], keep, scan=rec["point_source_id"],
-                           transform=transform)
+                           transform=transform, finite=True)
                 done += len(rec)
     except _LAS_ERRORS as ex:
         raise _unreadable("LAS/LAZ", path, ex) from None
