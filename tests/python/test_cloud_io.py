@@ -127,8 +127,10 @@ def test_e57_all_invalid_is_an_empty_cloud(tmp_path):
         read_cloud(path)
 
 
-def write_las(path, xyz, source_ids, scale=0.001, offset=(500000.0, 5400000.0, 100.0)):
-    header = laspy.LasHeader(point_format=3, version="1.2")
+def write_las(path, xyz, source_ids, scale=0.001, offset=(500000.0, 5400000.0, 100.0),
+              point_format=3):
+    header = laspy.LasHeader(point_format=point_format,
+                             version="1.4" if point_format >= 6 else "1.2")
     header.scales = np.full(3, scale)
     header.offsets = np.asarray(offset)
     las = laspy.LasData(header)
@@ -137,15 +139,17 @@ def write_las(path, xyz, source_ids, scale=0.001, offset=(500000.0, 5400000.0, 1
     las.write(str(path))
 
 
-@pytest.mark.parametrize("suffix", [".las", ".laz", ".LAZ"])
-def test_las_scaled_coordinates_and_source_ids_as_scans(tmp_path, suffix, monkeypatch):
+@pytest.mark.parametrize("suffix,point_format", [(".las", 3), (".laz", 3), (".LAZ", 6),
+                                                 (".las", 6)])
+def test_las_scaled_coordinates_and_source_ids_as_scans(tmp_path, suffix, point_format,
+                                                        monkeypatch):
     monkeypatch.setattr(cloud_io, "CHUNK", 333)  # several chunks through chunk_iterator
     rng = np.random.default_rng(5)
     xyz = np.column_stack([500000 + rng.uniform(0, 80, 2000), 5400000 + rng.uniform(0, 40, 2000),
                            100 + rng.uniform(0, 12, 2000)])
     ids = rng.choice([3, 7, 12], 2000).astype(np.uint16)  # the exporter's scan numbers
     path = tmp_path / f"hall{suffix}"
-    write_las(path, xyz, ids)
+    write_las(path, xyz, ids, point_format=point_format)
     if suffix != ".las":  # really compressed
         assert path.read_bytes()[:4] == b"LASF" and path.stat().st_size < 2000 * 28 / 1.5
     cloud = read_cloud(path)
