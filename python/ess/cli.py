@@ -58,8 +58,16 @@ def _parser() -> argparse.ArgumentParser:
     disturb = world.add_parser("disturb", help="seeded copy of a layout with shifted objects")
     disturb.add_argument("layout", type=Path)
     disturb.add_argument("-o", "--output", type=Path, required=True)
-    disturb.add_argument("--ratio", type=_fraction, default=0.0, help="share of objects shifted")
-    disturb.add_argument("--sigma", type=float, default=0.0, help="shift std deviation in m")
+    disturb.add_argument("--version", dest="model_version", choices=["small", "medium", "big"],
+                         help="Table 4.3 model version: 1/3 by N(0, 0.01), 2/3 by N(0, 0.25), "
+                              "all by N(0, 1) (instead of --ratio/--sigma)")
+    disturb.add_argument("--ratio", type=_fraction, help="share of objects shifted (default 0)")
+    disturb.add_argument("--sigma", type=float, help="shift std deviation in m (default 0)")
+    disturb.add_argument("--movable", choices=["equipment", "all"], default="equipment",
+                         help="objects the ratio counts: equipment (default; fences, cable "
+                              "channels, pedestals are building structure and stay) or all "
+                              "(every object, as the thesis' ratio); a machine's pedestal "
+                              "always moves with it")
     disturb.add_argument("--seed", type=int, default=0)
     disturb.add_argument("--shift", action="append", default=[], metavar="NAME:DX:DY[:DYAW]",
                          help="explicit shift of one object (m, m, degrees); repeatable")
@@ -145,18 +153,30 @@ def _cmd_world_build(args) -> None:
 def _cmd_world_disturb(args) -> None:
     import numpy as np
 
-    from ess.world.disturb import disturb_layout, explicit_shifts_like_thesis
+    from ess.world import disturb as d
     from ess.world.layout import load_layout, save_layout
 
+    ratio, sigma = args.ratio, args.sigma
+    if args.model_version is not None:
+        if ratio is not None or sigma is not None:
+            raise InputError("--version sets ratio and sigma (Table 4.3): give it or "
+                             "--ratio/--sigma, not both", field="--version")
+        ratio, sigma = d.THESIS_VERSIONS[args.model_version]
     layout = load_layout(args.layout)
     rng = np.random.default_rng(args.seed)
     explicit = _explicit_shifts(args.shift)
     if args.thesis_shifts:
-        explicit += explicit_shifts_like_thesis(layout, rng, count=args.thesis_shifts)
-    moved = disturb_layout(layout, args.ratio, args.sigma, rng, explicit=explicit)
+        explicit += d.explicit_shifts_like_thesis(layout, rng, count=args.thesis_shifts)
+    moved = d.disturb_layout(layout, ratio or 0.0, sigma or 0.0, rng, explicit=explicit,
+                             movable=args.movable)
+    truth = d.shifts_path(args.output)
     save_layout(moved, args.output)
-    n = sum(p.shift is not None for p in moved.objects)
-    print(f"{args.output}: {n} of {len(moved.objects)} objects shifted (seed {args.seed})")
+    d.save_shifts(moved, truth)
+    n = sum(p != q for p, q in zip(moved.objects, layout.objects))
+    eligible = len(d.movable_indices(layout, args.movable))
+    print(f"{args.output}: {n} of {len(moved.objects)} objects moved (rule '{args.movable}': "
+          f"{d.shift_count(ratio or 0.0, eligible)} of {eligible} drawn, the rest carried along "
+          f"or explicit; seed {args.seed}); ground truth {truth}")
 
 
 def _cmd_world_import_sdf(args) -> None:

@@ -6,27 +6,44 @@ in x, y or both. Both move objects in the x-y plane only, without rotation (the 
 classification of §3.6 works in x-y), so random shifts here leave z and yaw alone; explicit
 shifts may carry a yaw change for other studies.
 
-Which objects move: factory equipment. Fences, cable channels and pedestals are building
-structure (bolted or cast into the floor) and stay; a machine standing on a pedestal takes its
-pedestal along, so it never floats beside it; the pedestal then carries the same shift.
-Shifts may push an object into a neighbour or a wall, as a wrongly placed machine could.
+Which objects the ratio counts is a choice (`movable`):
+- "equipment" (the default): factory equipment only. Fences, cable channels and pedestals are
+  building structure (bolted or cast into the floor) and stay where the twin has them, so the
+  planner is tested on what really gets moved in a hall: 1/3 of the sample hall's 94 machines,
+  closets and stations is 31 objects.
+- "all": every object of the layout counts, as the thesis' ratio did (1/3 of its ~250 objects
+  moved "around 80" in the small version, fences included): 1/3 of the sample hall's 254 is 85.
+Either way a machine and the pedestal it stands on are one rigid body: whichever of the two is
+shifted, the other follows with the same shift, so a machine never floats beside its pedestal
+(when both are drawn, the machine's shift wins). Shifts may push an object into a neighbour or
+a wall, as a wrongly placed machine could.
+
+The ground truth of a disturbance (which objects moved, by how much) is the layout's shift
+fields; `save_shifts` writes them as a small CSV beside the disturbed layout.
 """
 
 from __future__ import annotations
 
+import csv
 import dataclasses
+import io
 import math
+import os
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
 from ..errors import InputError
+from ..fileio import atomic_path
 from .layout import Layout, Placement
 
 STRUCTURE_KINDS = frozenset({"fence", "cable_channel", "pedestal"})
 # Table 4.3: model version -> (ratio of shifted objects, sigma of the shift in m)
 THESIS_VERSIONS = {"small": (1 / 3, 0.01), "medium": (2 / 3, 0.25), "big": (1.0, 1.0)}
 CARRIER_RADIUS = 1.0  # m: a pedestal this close (x-y) under a raised object carries it
+MOVABLE_RULES = ("equipment", "all")  # which objects the ratio counts (see the module doc)
+SHIFTS_COLUMNS = ("name", "kind", "dx", "dy", "dyaw", "d")  # d = |(dx, dy)| in m
 
 
 class ExplicitShift(NamedTuple):
@@ -36,8 +53,14 @@ class ExplicitShift(NamedTuple):
     dyaw: float = 0.0  # degrees
 
 
-def movable_indices(layout: Layout) -> list[int]:
-    """Objects a disturbance may choose: everything but structure (fences, channels, pedestals)."""
+def movable_indices(layout: Layout, movable: str = "equipment") -> list[int]:
+    """Objects a disturbance may choose: under "equipment" everything but structure (fences,
+    channels, pedestals), under "all" every object."""
+    if movable not in MOVABLE_RULES:
+        raise InputError(f"expected one of {', '.join(MOVABLE_RULES)}, got '{movable}'",
+                         field="movable")
+    if movable == "all":
+        return list(range(len(layout.objects)))
     return [i for i, o in enumerate(layout.objects) if o.kind not in STRUCTURE_KINDS]
 
 
@@ -76,14 +99,16 @@ def _moved(p: Placement, dx: float, dy: float, dyaw: float, pivot=None) -> Place
 
 
 def disturb_layout(layout: Layout, ratio: float, sigma: float, rng: np.random.Generator,
-                   explicit: list[ExplicitShift] | None = None) -> Layout:
-    """A copy of `layout` with round(ratio * N) of its N movable objects, chosen by `rng`,
-    shifted in x and y by N(0, sigma) each, then the explicit shifts added on top."""
+                   explicit: list[ExplicitShift] | None = None,
+                   movable: str = "equipment") -> Layout:
+    """A copy of `layout` with round(ratio * N) of its N movable objects (`movable` rule, see
+    the module doc), chosen by `rng`, shifted in x and y by N(0, sigma) each, then the explicit
+    shifts added on top; a machine and its pedestal then move as one body."""
     if not (math.isfinite(ratio) and 0.0 <= ratio <= 1.0):
         raise InputError(f"ratio of shifted objects must be in [0, 1], got {ratio}", field="ratio")
     if not (math.isfinite(sigma) and sigma >= 0.0):
         raise InputError(f"sigma must be >= 0, got {sigma}", field="sigma")
-    eligible = movable_indices(layout)
+    eligible = movable_indices(layout, movable)
     n = shift_count(ratio, len(eligible))
     chosen = np.sort(rng.choice(len(eligible), size=n, replace=False)) if n else []
     offsets = rng.normal(0.0, sigma, size=(n, 2))
@@ -96,15 +121,42 @@ def disturb_layout(layout: Layout, ratio: float, sigma: float, rng: np.random.Ge
             raise InputError(f"explicit shift names unknown object '{e.name}'", field="explicit")
         m = moves.setdefault(index[e.name], [0.0, 0.0, 0.0])
         m[0], m[1], m[2] = m[0] + float(e.dx), m[1] + float(e.dy), m[2] + float(e.dyaw)
-    objects = list(layout.objects)
+    # (move, pivot) per object; a carried body turns about the origin of the one that moved it
+    final: dict[int, tuple[list[float], tuple[float, float] | None]] = {
+        i: (m, None) for i, m in moves.items()}
     carriers = _carriers(layout)
-    for i, (dx, dy, dyaw) in moves.items():
-        p = layout.objects[i]
-        objects[i] = _moved(p, dx, dy, dyaw)
-        if i in carriers:  # the pedestal goes along, as one rigid body with the machine
-            j = carriers[i]
-            objects[j] = _moved(layout.objects[j], dx, dy, dyaw, pivot=(p.x, p.y))
+    for i, j in carriers.items():  # a moved machine takes its pedestal along
+        if i in moves:
+            final[j] = (moves[i], (layout.objects[i].x, layout.objects[i].y))
+    for i, j in carriers.items():  # a moved pedestal takes its (unmoved) machine along
+        if i not in moves and j in final:
+            final[i] = (final[j][0], final[j][1] or (layout.objects[j].x, layout.objects[j].y))
+    objects = list(layout.objects)
+    for i, ((dx, dy, dyaw), pivot) in final.items():
+        objects[i] = _moved(layout.objects[i], dx, dy, dyaw, pivot=pivot)
     return dataclasses.replace(layout, objects=objects)
+
+
+def shifts_path(layout_path: str | os.PathLike) -> Path:
+    """Where the ground truth of a disturbed layout goes: `<stem>.shifts.csv` beside it."""
+    layout_path = Path(layout_path)
+    return layout_path.with_name(f"{layout_path.stem}.shifts.csv")
+
+
+def save_shifts(layout: Layout, path: str | os.PathLike) -> int:
+    """Writes every shifted object of `layout` (its shift relative to the reference twin) as
+    CSV `name,kind,dx,dy,dyaw,d` (m, m, degrees, m) atomically; returns the row count."""
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(SHIFTS_COLUMNS)
+    rows = [o for o in layout.objects if o.shift is not None]
+    for o in rows:
+        dx, dy, _, dyaw = o.shift
+        writer.writerow([o.name, o.kind] + [repr(float(v)) for v in (dx, dy, dyaw,
+                                                                       math.hypot(dx, dy))])
+    with atomic_path(path) as tmp:
+        tmp.write_text(out.getvalue(), encoding="utf-8")
+    return len(rows)
 
 
 def explicit_shifts_like_thesis(layout: Layout, rng: np.random.Generator, count: int = 9,
