@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from ess.world.layout import Layout, load_layout, save_layout
-from ess.world.sample_hall import factory_cell, factory_hall
+from ess.world.sample_hall import factory_hall, sample_worlds
 from ess.world.templates import footprint, make_template
 from matplotlib.path import Path as Polygon
 from scipy import ndimage
@@ -75,16 +75,41 @@ def _drivable(layout: Layout, shapes, radius: float, res: float = 0.1):
     return free, labels == start, points
 
 
-@pytest.fixture(scope="module", params=["factory_hall", "factory_cell"])
+@pytest.fixture(scope="module", params=["factory_hall", "factory_hall_open", "factory_cell"])
 def world(request):
     layout = load_layout(WORLDS / f"{request.param}.csv")
     return request.param, layout, _shapes(layout)
 
 
 def test_committed_files_are_the_generator_output(tmp_path):
-    for name, make in (("factory_hall", factory_hall), ("factory_cell", factory_cell)):
-        save_layout(make(), tmp_path / f"{name}.csv")
+    worlds = sample_worlds()
+    assert set(worlds) == {"factory_hall", "factory_hall_open", "factory_cell"}
+    for name, (layout, comment) in worlds.items():
+        save_layout(layout, tmp_path / f"{name}.csv", comment=comment)
         assert (tmp_path / f"{name}.csv").read_text() == (WORLDS / f"{name}.csv").read_text()
+
+
+def test_open_hall_is_the_hall_without_fences():
+    hall, open_hall = (load_layout(WORLDS / f"{n}.csv") for n in ("factory_hall", "factory_hall_open"))
+    fences = [o for o in hall.objects if o.kind == "fence"]
+    assert len(fences) == 112 and len(open_hall.objects) == 254 - 112
+    assert open_hall.objects == [o for o in hall.objects if o.kind != "fence"]  # names, poses
+    assert (open_hall.hall_size, open_hall.resolution, open_hall.start, open_hall.shell) == \
+        (hall.hall_size, hall.resolution, hall.start, hall.shell)
+    assert factory_hall(fences=False).objects == open_hall.objects
+    text = (WORLDS / "factory_hall_open.csv").read_text()
+    assert text.startswith("# factory_hall_open: factory_hall without its fences")
+
+
+def test_layout_comment_round_trip(tmp_path):
+    layout = load_layout(WORLDS / "factory_cell.csv")
+    for suffix in (".csv", ".yaml"):
+        save_layout(layout, tmp_path / f"c{suffix}", comment="a note\nsecond line")
+        text = (tmp_path / f"c{suffix}").read_text()
+        assert text.startswith("# a note\n# second line\n")
+        assert load_layout(tmp_path / f"c{suffix}").objects == layout.objects
+    with pytest.raises(ValueError, match="header key"):
+        save_layout(layout, tmp_path / "bad.csv", comment="start: 0 0")
 
 
 def test_hall_counts_follow_appendix_a2():

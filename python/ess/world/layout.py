@@ -1,6 +1,6 @@
 """The layout file (the configuration file of thesis Fig. A.3): the hall and one pose per object.
 
-CSV: header lines `# hall: sx sy sz`, `# origin: x y z` (optional), `# resolution: r`,
+CSV: optional free comment lines (`# text`, see `save_layout`), header lines `# hall: sx sy sz`, `# origin: x y z` (optional), `# resolution: r`,
 `# start: x y`, `# shell: true|false` (optional), then `name,x,y,z,roll,pitch,yaw,template`
 and optionally `,dx,dy,dz,dyaw` (only written when some object was moved by `disturb`: the pose
 is then the moved pose, the shift says by how much). Angles in degrees, roll-pitch-yaw about
@@ -217,8 +217,19 @@ def _fmt(v: float) -> str:
     return repr(float(v))  # shortest text that reads back to the same float
 
 
-def _write_csv(layout: Layout) -> str:
+def _comment_lines(comment: str | None) -> str:
+    """`comment` as `# ` lines; none may read as a header key (the reader would take it)."""
+    lines = [] if comment is None else comment.splitlines()
+    for line in lines:
+        key, sep, _ = line.partition(":")
+        if sep and key.strip().lower() in HEADER_SIZES:
+            raise ValueError(f"a layout comment line must not start with a header key: {line!r}")
+    return "".join(f"# {line}".rstrip() + "\n" for line in lines)
+
+
+def _write_csv(layout: Layout, comment: str | None = None) -> str:
     out = io.StringIO()
+    out.write(_comment_lines(comment))
     out.write(f"# hall: {' '.join(map(_fmt, layout.hall_size))}\n"
               f"# origin: {' '.join(map(_fmt, layout.origin))}\n"
               f"# resolution: {_fmt(layout.resolution)}\n"
@@ -235,7 +246,7 @@ def _write_csv(layout: Layout) -> str:
     return out.getvalue()
 
 
-def _write_yaml(layout: Layout) -> str:
+def _write_yaml(layout: Layout, comment: str | None = None) -> str:
     def floats(seq):
         return [float(v) for v in seq]
 
@@ -249,8 +260,9 @@ def _write_yaml(layout: Layout) -> str:
         if o.shift is not None:
             row["shift"] = floats(o.shift)
         objects.append(row)
-    return yaml.dump({"hall": hall, "objects": objects}, Dumper=_Dumper, sort_keys=False,
-                     default_flow_style=None, width=4096)
+    return _comment_lines(comment) + yaml.dump(
+        {"hall": hall, "objects": objects}, Dumper=_Dumper, sort_keys=False,
+        default_flow_style=None, width=4096)
 
 
 class _Row(dict):
@@ -285,9 +297,11 @@ def load_layout(path: str | os.PathLike) -> Layout:
     return validate(layout, path, rows, header_rows)
 
 
-def save_layout(layout: Layout, path: str | os.PathLike) -> None:
-    """Writes the layout as CSV or YAML (by extension) to a temporary file, then renames it."""
+def save_layout(layout: Layout, path: str | os.PathLike, comment: str | None = None) -> None:
+    """Writes the layout as CSV or YAML (by extension) to a temporary file, then renames it;
+    `comment` (lines of text) goes first as `# ` lines, which the readers skip."""
     path = Path(path)
-    text = _write_csv(layout) if _suffix(path) == ".csv" else _write_yaml(layout)
+    write = _write_csv if _suffix(path) == ".csv" else _write_yaml
+    text = write(layout, comment)
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
