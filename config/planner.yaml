@@ -29,4 +29,7 @@ first: start             # §4.2.2: the start as first SP costs no coverage, and
                          #   helps localisation (Tab. 4.6 "fixed")
 parts: 1                 # §3.4.7 model division; 1 = undivided (Tab. 4.6 "None")
 part_mode: merged        # §3.4.7 way 1: NBS ignores the parts; 'sequential' = way 2
+order: improved          # §3.3.5 SP order driven: the thesis' greedy nearest neighbour, then
+                         #   2-opt / Or-opt (exact up to 10 SPs), never longer; 'greedy' drives
+                         #   the thesis' own order to replay its runs (both lengths reported)
 seed: 0                  # one seeded numpy Generator for the SPC offsets (same seed, same plan)

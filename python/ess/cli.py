@@ -96,6 +96,8 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--floor-z", type=float, help="floor height (default: detected)")
     plan.add_argument("--traversal", choices=["dense", "castray"])
     plan.add_argument("--visibility", choices=["auto", "2d", "tls", "forward"])
+    plan.add_argument("--order", choices=["improved", "greedy"],
+                      help="SP order driven: improved (default) or the thesis' greedy one")
 
     sim = sub.add_parser("simulate", help="a whole mission (PK then NBS) in the simulator")
     sim.add_argument("truth", type=Path, help="built world folder: the hall as it really is")
@@ -193,7 +195,8 @@ def _cmd_world_import_sdf(args) -> None:
 
 def _plan_overrides(args) -> dict:
     names = {"pk_sps": "sps", "first": "first", "dims": "dims", "parts": "parts", "seed": "seed",
-             "floor_z": "floor_z", "traversal": "traversal", "visibility": "visibility"}
+             "floor_z": "floor_z", "traversal": "traversal", "visibility": "visibility",
+             "order": "order"}
     return {f"planner.{key}": getattr(args, attr) for attr, key in names.items()
             if getattr(args, attr) is not None}
 

@@ -100,6 +100,7 @@ class PlannerConfig:
     first: Literal["start", "best"]
     parts: int = _rule(ge=1)
     part_mode: Literal["merged", "sequential"]
+    order: Literal["improved", "greedy"]  # SP visiting order driven (§3.3.5)
     seed: int = _rule(ge=0)
 
     @property

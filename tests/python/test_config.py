@@ -114,6 +114,7 @@ BAD = [  # (user file, key named in the message, what it expects)
     ("planner: {dims: 4}\n", "planner.dims", "one of 2, 3"),
     ("planner: {first: worst}\n", "planner.first", "one of 'start', 'best'"),
     ("planner: {traversal: octree}\n", "planner.traversal", "one of 'dense', 'castray'"),
+    ("planner: {order: shortest}\n", "planner.order", "one of 'improved', 'greedy'"),
     ("planner: {dims: 2, visibility: tls}\n", "planner.visibility", "'2d' (or 'auto')"),
     ("planner: {z_band: [0.9, 0.1]}\n", "planner.z_band", "2 increasing numbers"),
     ("planner: {target_band: [1, 1]}\n", "planner.target_band", "2 increasing numbers"),

@@ -3,7 +3,8 @@
 Input is the symmetric (n, n) matrix of path lengths between SPs (Dijkstra on the inflated
 grid, metres; inf = no path). The path starts at ``start`` and ends anywhere (no return).
 The thesis' order is greedy nearest-unvisited; we improve it by 2-opt and Or-opt and report
-both, and solve small plans exactly by Held–Karp.
+both, and solve small plans exactly by Held–Karp. Which of the two the robot drives is a
+choice (`planner.order`): the improved one by default, the greedy one to replay the thesis.
 """
 
 from __future__ import annotations
@@ -17,12 +18,17 @@ EXACT_MAX_N = 13  # Held–Karp is O(2^n n^2) time, O(2^n n) memory: ~0.1 s at 1
 AUTO_EXACT_N = 10  # order_positions solves exactly up to here (~0.01 s)
 
 
+ORDERS = ("improved", "greedy")  # the choices of planner.order
+
+
 @dataclass
 class Ordering:
-    order: list[int]  # visiting order, order[0] == start
+    order: list[int]  # the visiting order used (order[0] == start): improved or greedy
     greedy_order: list[int]  # the thesis' greedy nearest-neighbour order
     length: float  # path length of order (units of dist)
     greedy_length: float
+    improved_length: float | None = None  # the improved order's length (None: not computed)
+    used: str = "improved"  # which of ORDERS `order` is
 
 
 def _check(dist: np.ndarray, start: int) -> np.ndarray:
@@ -188,9 +194,13 @@ def heuristic_path(dist: np.ndarray, start: int, restarts: int = 8) -> list[int]
     return best
 
 
-def order_positions(dist: np.ndarray, start: int, restarts: int = 8) -> Ordering:
+def order_positions(dist: np.ndarray, start: int, restarts: int = 8,
+                    use: str = "improved") -> Ordering:
     """Exact order for n <= AUTO_EXACT_N positions, else heuristic_path (greedy + 2-opt/Or-opt
-    with restarts); the thesis' greedy order and length are reported too."""
+    with restarts); the thesis' greedy order and length are reported too. use="greedy" makes
+    the greedy order the one used (`order`, `length`); the improved length is reported still."""
+    if use not in ORDERS:
+        raise ValueError(f"use: expected one of {', '.join(ORDERS)}, got {use!r}")
     d = _check(dist, start)
     g = greedy_path(d, start)
     order = (exact_path(d, start) if d.shape[0] <= AUTO_EXACT_N
@@ -198,4 +208,7 @@ def order_positions(dist: np.ndarray, start: int, restarts: int = 8) -> Ordering
     lg, lo = path_length(d, g), path_length(d, order)
     if lo > lg:  # cannot happen with exact or improve; keep the promise "never worse"
         order, lo = g, lg
-    return Ordering(order=order, greedy_order=g, length=lo, greedy_length=lg)
+    if use == "greedy":
+        return Ordering(order=g, greedy_order=g, length=lg, greedy_length=lg, improved_length=lo,
+                        used=use)
+    return Ordering(order=order, greedy_order=g, length=lo, greedy_length=lg, improved_length=lo)

@@ -94,38 +94,39 @@ def _positions(grid: Grid2D, cells: np.ndarray, z: float) -> np.ndarray:
     return np.column_stack([xy, np.full(len(xy), z)])
 
 
-def _order(inflated: Grid2D, nodes: np.ndarray):
+def _order(inflated: Grid2D, nodes: np.ndarray, use: str):
     """Dijkstra distances between the nodes (cells, node 0 the start) in metres, then the
-    visiting order from the start."""
+    visiting order from the start (`use`: improved or the thesis' greedy one)."""
     dist = inflated.pairwise_distances(nodes) * inflated.resolution
     try:
-        return order_positions(dist, 0)
+        return order_positions(dist, 0, use=use)
     except ValueError as err:
         raise InputError(f"scanning positions not connected on the inflated grid: {err}") from None
 
 
 def _route(inflated: Grid2D, start_cell, sp_cells: np.ndarray, groups: list[np.ndarray],
-           start_is_sp: bool):
+           start_is_sp: bool, use: str = "improved"):
     """Visiting order of the SPs, group after group (one group unless the parts are processed
     sequentially, §3.4.7), each group ordered from where the previous one ended.
-    Returns (SP indices in order, length, greedy length, path points)."""
+    Returns (SP indices in order, length, greedy length, improved length, path points)."""
     order = [0] if start_is_sp else []  # SP 0 is scanned where the robot stands
-    length, greedy, pieces = 0.0, 0.0, []
+    length, greedy, improved, pieces = 0.0, 0.0, 0.0, []
     here = np.asarray(start_cell, np.int32)
     for members in groups:
         members = [int(m) for m in members if not (start_is_sp and m == 0)]
         if not members:
             continue
         nodes = np.vstack([here[None], sp_cells[members]])
-        ordering = _order(inflated, nodes)
+        ordering = _order(inflated, nodes, use)
         pieces.append(_path_xy(inflated, nodes, ordering.order))
         order += [members[n - 1] for n in ordering.order[1:]]
         length += ordering.length
         greedy += ordering.greedy_length
+        improved += ordering.improved_length
         here = sp_cells[order[-1]]
     if not pieces:  # a single SP at the start
         pieces.append(inflated.cell_to_world(here[None]))
-    return order, length, greedy, np.vstack(pieces)
+    return order, length, greedy, improved, np.vstack(pieces)
 
 
 def _path_xy(inflated: Grid2D, nodes: np.ndarray, order: list[int]) -> np.ndarray:
@@ -212,8 +213,8 @@ def run_pk(prior: Prior, config: Config, start_xy: tuple[float, float],
         groups = [np.flatnonzero(sp_parts == k) for k in range(p.parts)]
     else:
         groups = [np.arange(len(chosen))]
-    sp_order, length, greedy_length, path_xy = _route(inflated, start_cell, sp_cells, groups,
-                                                      start_is_sp)
+    sp_order, length, greedy_length, improved_length, path_xy = _route(
+        inflated, start_cell, sp_cells, groups, start_is_sp, p.order)
     timings["ordering"] = time.perf_counter() - t0 - sum(timings.values())
 
     covered = np.zeros(universe, bool)
@@ -230,7 +231,8 @@ def run_pk(prior: Prior, config: Config, start_xy: tuple[float, float],
                                     heading_deg=_heading(path_xy, np.array([x, y]))))
     mission_s = len(sps) * tls.scan_duration_s + length / robot.speed_m_s
     plan = Plan(scanning_positions=sps, path_length_m=float(length),
-                greedy_path_length_m=float(greedy_length), path_xy=path_xy,
+                greedy_path_length_m=float(greedy_length), path_xy=path_xy, order=p.order,
+                improved_path_length_m=float(improved_length),
                 estimated_mission_time_s=float(mission_s),
                 coverage=float(covered.sum() / max(universe, 1)),
                 candidates_xy=grid.cell_to_world(cells),

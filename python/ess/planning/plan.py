@@ -21,7 +21,7 @@ class ScanningPosition:
 @dataclass
 class Plan:
     scanning_positions: list[ScanningPosition]  # in visiting order, the first at/near start
-    path_length_m: float  # after 2-opt / Or-opt improvement
+    path_length_m: float  # of the order driven (see `order`)
     greedy_path_length_m: float  # the thesis' greedy nearest-neighbour order
     path_xy: np.ndarray  # (M, 2) world points of the driven path through all SPs in order
     estimated_mission_time_s: float
@@ -29,3 +29,5 @@ class Plan:
     candidates_xy: np.ndarray  # (N, 2) all SPCs considered
     parameters: dict = field(default_factory=dict)  # everything used (config, seed, prior...)
     notes: list[str] = field(default_factory=list)  # what was limited, and why
+    order: str = "improved"  # planner.order: 'improved' (2-opt / Or-opt) or the thesis' 'greedy'
+    improved_path_length_m: float | None = None  # the improved order's length (None: unknown)

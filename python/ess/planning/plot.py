@@ -77,7 +77,9 @@ def _start(plan: Plan) -> np.ndarray | None:
 
 def _title(plan: Plan) -> str:
     return (f"PK plan: {len(plan.scanning_positions)} SPs, coverage {100 * plan.coverage:.1f} %,"
-            f" path {plan.path_length_m:.1f} m (greedy order {plan.greedy_path_length_m:.1f} m)")
+            + (f" path {plan.path_length_m:.1f} m (the thesis' greedy order)"
+               if plan.order == "greedy" else
+               f" path {plan.path_length_m:.1f} m (greedy order {plan.greedy_path_length_m:.1f} m)"))
 
 
 def plot_plan(plan: Plan, grid: Grid2D, seen: np.ndarray, path: str | Path,

@@ -14,6 +14,7 @@ import yaml
 
 from ess.errors import InputError
 from ess.fileio import atomic_path
+from ess.planning.ordering import ORDERS
 from ess.planning.plan import Plan, ScanningPosition
 from ess.yaml_input import read_yaml
 
@@ -91,6 +92,9 @@ def write_plan(plan: Plan, out_dir: str | Path) -> list[Path]:
         "coverage": round(float(plan.coverage), 4),
         "parameters": _plain(plan.parameters),
         "notes": [str(n) for n in plan.notes],
+        "order": str(plan.order),  # planner.order: which order path_length_m and path_xy are
+        "improved_path_length_m": (None if plan.improved_path_length_m is None
+                                   else round(float(plan.improved_path_length_m), 3)),
         "path_xy": _points(_turning_points(plan.path_xy)),  # corners of the driven path
         "candidates_xy": _points(plan.candidates_xy),
     }
@@ -151,6 +155,12 @@ def read_plan(path: str | Path) -> Plan:
             part=_get(sp, "part", int, path, row, 0),
             heading_deg=_get(sp, "heading_deg", float, path, row, 0.0)))
     notes = _get(doc, "notes", list, path, default=[])
+    order = doc.get("order", "improved")  # plans written before planner.order: improved
+    if order not in ORDERS:
+        raise InputError(f"expected one of {', '.join(ORDERS)}, got {order!r}", path=path,
+                         field="order")
+    improved = doc.get("improved_path_length_m")
+    improved = None if improved is None else _get(doc, "improved_path_length_m", float, path)
     return Plan(sps, path_length_m=_get(doc, "path_length_m", float, path),
                 greedy_path_length_m=_get(doc, "greedy_path_length_m", float, path),
                 path_xy=_xy(doc, "path_xy", path),
@@ -158,12 +168,24 @@ def read_plan(path: str | Path) -> Plan:
                 coverage=_get(doc, "coverage", float, path),
                 candidates_xy=_xy(doc, "candidates_xy", path),
                 parameters=_get(doc, "parameters", dict, path, default={}),
-                notes=[str(n) for n in notes])
+                notes=[str(n) for n in notes], order=order, improved_path_length_m=improved)
 
 
 def hms(seconds: float) -> str:
     s = int(round(seconds))
     return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+def _lengths(plan: Plan) -> str:
+    """The driven path's length and the other order's: both costs, whichever is driven."""
+    greedy, improved = plan.greedy_path_length_m, plan.improved_path_length_m
+    if plan.order == "greedy":
+        other = "" if improved is None else (
+            f"; improved order {improved:.1f} m"
+            + (f", {100 * (1 - improved / greedy):.1f} % shorter" if greedy > 0 else ""))
+        return f"{plan.path_length_m:.1f} m (the thesis' greedy order{other})"
+    saved = f", {100 * (1 - plan.path_length_m / greedy):.1f} % shorter" if greedy > 0 else ""
+    return f"{plan.path_length_m:.1f} m (greedy order {greedy:.1f} m{saved})"
 
 
 def summary_table(plan: Plan, head: int = 10, tail: int = 5) -> str:
@@ -181,10 +203,7 @@ def summary_table(plan: Plan, head: int = 10, tail: int = 5) -> str:
         sp = sps[i]
         lines.append(f"{i + 1:>4} {sp.x:>9.2f} {sp.y:>9.2f} {sp.gain:>9d} "
                      f"{100 * sp.coverage:>8.1f}%" + (f" {sp.part:>4d}" if parts else ""))
-    greedy = plan.greedy_path_length_m
-    saved = f", {100 * (1 - plan.path_length_m / greedy):.1f} % shorter" if greedy > 0 else ""
-    lines += ["",
-              f"path length   {plan.path_length_m:.1f} m (greedy order {greedy:.1f} m{saved})",
+    lines += ["", f"path length   {_lengths(plan)}",
               f"mission time  {hms(plan.estimated_mission_time_s)} ({len(sps)} scans + driving)",
               f"coverage      {100 * plan.coverage:.1f} %"]
     lines += [f"note: {n}" for n in plan.notes[:3]]
