@@ -90,7 +90,8 @@ def test_committed_files_are_the_generator_output(tmp_path):
 
 
 def test_open_hall_is_the_hall_without_fences():
-    hall, open_hall = (load_layout(WORLDS / f"{n}.csv") for n in ("factory_hall", "factory_hall_open"))
+    hall, open_hall = (load_layout(WORLDS / f"{n}.csv")
+                       for n in ("factory_hall", "factory_hall_open"))
     fences = [o for o in hall.objects if o.kind == "fence"]
     assert len(fences) == 112 and len(open_hall.objects) == 254 - 112
     assert open_hall.objects == [o for o in hall.objects if o.kind != "fence"]  # names, poses

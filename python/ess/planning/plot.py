@@ -76,10 +76,10 @@ def _start(plan: Plan) -> np.ndarray | None:
 
 
 def _title(plan: Plan) -> str:
+    order = ("the thesis' greedy order" if plan.order == "greedy" else
+             f"greedy order {plan.greedy_path_length_m:.1f} m")
     return (f"PK plan: {len(plan.scanning_positions)} SPs, coverage {100 * plan.coverage:.1f} %,"
-            + (f" path {plan.path_length_m:.1f} m (the thesis' greedy order)"
-               if plan.order == "greedy" else
-               f" path {plan.path_length_m:.1f} m (greedy order {plan.greedy_path_length_m:.1f} m)"))
+            f" path {plan.path_length_m:.1f} m ({order})")
 
 
 def plot_plan(plan: Plan, grid: Grid2D, seen: np.ndarray, path: str | Path,

@@ -1,7 +1,8 @@
 """The layout file (the configuration file of thesis Fig. A.3): the hall and one pose per object.
 
-CSV: optional free comment lines (`# text`, see `save_layout`), header lines `# hall: sx sy sz`, `# origin: x y z` (optional), `# resolution: r`,
-`# start: x y`, `# shell: true|false` (optional), then `name,x,y,z,roll,pitch,yaw,template`
+CSV: optional comment lines (`# text`, see `save_layout`), header lines `# hall: sx sy sz`,
+`# origin: x y z` (optional), `# resolution: r`, `# start: x y`, `# shell: true|false`
+(optional), then `name,x,y,z,roll,pitch,yaw,template`
 and optionally `,dx,dy,dz,dyaw` (only written when some object was moved by `disturb`: the pose
 is then the moved pose, the shift says by how much). Angles in degrees, roll-pitch-yaw about
 the fixed x, y, z axes (as in SDF/URDF). YAML: {hall: {size, origin, resolution, start,
