@@ -229,3 +229,14 @@ def test_cli_version_excludes_ratio_and_sigma(tmp_path, capsys, extra):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--version" in err[0] and "--ratio/--sigma" in err[0]
     assert not out.exists() and not shifts_path(out).exists()
+
+
+def test_counts_on_the_open_hall():
+    """The fence-free hall the experiments use: the same 94 pieces of equipment, 142 objects."""
+    open_hall = load_layout(config_path("worlds", "factory_hall_open.csv"))
+    ratio, sigma = THESIS_VERSIONS["small"]
+    for movable, eligible, drawn in (("equipment", 94, 31), ("all", 142, 47)):
+        assert len(movable_indices(open_hall, movable)) == eligible
+        assert shift_count(ratio, eligible) == drawn
+        moved = disturb_layout(open_hall, ratio, sigma, np.random.default_rng(3), movable=movable)
+        assert drawn <= len(_shifted(moved)) <= drawn + 32  # + pedestals / robots carried along

@@ -11,8 +11,10 @@ Which objects the ratio counts is a choice (`movable`):
   building structure (bolted or cast into the floor) and stay where the twin has them, so the
   planner is tested on what really gets moved in a hall: 1/3 of the sample hall's 94 machines,
   closets and stations is 31 objects.
-- "all": every object of the layout counts, as the thesis' ratio did (1/3 of its ~250 objects
-  moved "around 80" in the small version, fences included): 1/3 of the sample hall's 254 is 85.
+- "all": every object of the layout counts, as the thesis' ratio did: its model had 254 objects
+  after the fences and doors were removed (App. A.2), and the small version moved "around 80"
+  of them (§4.3). 1/3 of factory_hall_open's 142 objects is 47, of factory_hall's 254 (112 of
+  them fences) 85.
 Either way a machine and the pedestal it stands on are one rigid body: whichever of the two is
 shifted, the other follows with the same shift, so a machine never floats beside its pedestal
 (when both are drawn, the machine's shift wins). Shifts may push an object into a neighbour or

@@ -10,6 +10,8 @@ x 10 m at 0.02 m): one such cell, open at both ends, for cell-by-cell scanning.
 factory_hall_open: the same hall without its 112 fence sections (the doors are openings in the
 fence runs, not objects), every other object at the same pose: chapter 4 assumes "the
 (re-)construction phase without fences and doors", so the thesis' experiments use this one.
+(App. A.2 counts its 254 objects after removing the fences; factory_hall reaches 254 with its
+fences, so factory_hall_open has 142: the A.2 equipment counts, fewer small pieces.)
 
 A cell, in its own frame (car along x, the outer aisle at -y): the holder in the middle, four
 manipulators on pedestals facing it from the long sides, one or two small floor-mounted ones at
