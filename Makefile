@@ -67,6 +67,7 @@ bench: install
 	$(PY) benchmarks/bench_nbs.py --json build/bench_nbs.json
 	$(PY) benchmarks/bench_pointcloud2.py --json build/bench_pointcloud2.json
 	$(PY) benchmarks/bench_ros_node.py --json build/bench_ros_node.json
+	$(PY) benchmarks/bench_evaluate.py --json build/bench_evaluate.json
 
 clean:
 	rm -rf build $(VENV) demo
