@@ -10,6 +10,7 @@ from pathlib import Path
 from ess import __version__
 from ess.errors import InputError
 from ess.ros import commands as ros_commands
+from ess.study import commands as study_commands
 
 # Reference cloud density of the demo hall: 400 points/m² (one per 5 × 5 cm) keeps the folder
 # near 50 MB; `ess world build --density 10000` gives the thesis' 1 point/cm².
@@ -111,6 +112,7 @@ def _parser() -> argparse.ArgumentParser:
     project.add_argument("--floor-z", type=float, help="floor height (default: detected)")
 
     ros_commands.add_parsers(sub, _positive)
+    study_commands.add_parsers(sub)
 
     demo = sub.add_parser("demo", help="build the bundled sample hall and run a whole mission "
                                        "in it (15 PK + 25 NBS scans)")
@@ -301,6 +303,7 @@ COMMANDS = {
     ("map", "project"): _cmd_map_project,
     ("demo", None): _cmd_demo,
     **ros_commands.COMMANDS,
+    **study_commands.COMMANDS,
 }
 
 

@@ -1,0 +1,1 @@
+"""Variant sweeps of thesis chapter 4 (`ess study`): spec, runs, results, plots."""
