@@ -195,15 +195,16 @@ def _axis(name: str, data: Any, base: dict, yaml_path: Path) -> Axis:
     if len(set(map(repr, values))) < len(values):
         raise InputError("values repeat", path=yaml_path, field=where)
     for i, (value, overrides) in enumerate(zip(values, sets)):
-        label = where if dotted else f"{where}.{value}"
-        if dotted and name not in SPECIAL:
+        if name in SPECIAL:
+            _check_special(name, value, yaml_path, where)
+        elif dotted:
             try:
                 load_config(overrides={**base, **overrides})
             except InputError as err:
                 raise InputError(f"value {i + 1} ({value!r}): {_bare(err)}", path=yaml_path,
                                  field=where) from None
         else:
-            _check_overrides(base, overrides, yaml_path, label)
+            _check_overrides(base, overrides, yaml_path, f"{where}.{value}")
     return Axis(name, values, tuple(sets), not dotted)
 
 
