@@ -22,7 +22,7 @@ NAV2_BUILD := build/nav2_msgs
 .PHONY: install apt venv ros test ctest pytest demo bench clean
 
 install: apt venv
-	CMAKE_BUILD_PARALLEL_LEVEL=$(JOBS) $(PIP) install --no-build-isolation -q '.[test$(ROS_EXTRA)]'
+	CMAKE_BUILD_PARALLEL_LEVEL=$(JOBS) $(PIP) install --no-build-isolation -q '.[test,study$(ROS_EXTRA)]'
 	@$(MAKE) --no-print-directory ros
 
 # Nav2's NavigateToPose and ClearEntireCostmap, built from Nav2's own definitions

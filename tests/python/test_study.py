@@ -277,8 +277,9 @@ def _table() -> ResultTable:
             for height in (0.8, 1.0):
                 for seed in (0, 1, 2):
                     score = 0.5 + 0.1 * (dims == 3) - 0.05 * (first == "best") + 0.01 * seed
-                    rows.append({"id": f"{label}{dims}{height}{seed}", "variant": f"{label} {dims}D",
-                                 "tls.height_m": height, "planner.sps": sps,
+                    rows.append({"id": f"{label}{dims}{height}{seed}",
+                                 "variant": f"{label} {dims}D", "tls.height_m": height,
+                                 "planner.sps": sps,
                                  "planner.parts": parts, "planner.first": first,
                                  "planner.dims": dims, "pk_sps_total": sps * parts, "seed": seed,
                                  "SM_tls": score})

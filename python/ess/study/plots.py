@@ -27,7 +27,9 @@ COUNT_KEYS = ("planner.sps", "nbs.max_sps")
 
 
 def _short(key: str, value) -> str:
-    if key in (VARIANT,) or (isinstance(value, str) and key not in ("planner.first",)):
+    if key == "pk":
+        return "PK" if value else "no PK"
+    if key == VARIANT or (isinstance(value, str) and key != "planner.first"):
         return str(value)
     text = f"{value:g}" if isinstance(value, float) else str(value)
     return f"{key.rpartition('.')[2]}={text}"
@@ -155,6 +157,9 @@ def plot_curves(table: ResultTable, path: Path, title: str) -> Path:
         label = " - ".join(_short(k, rows[0][k]) for k in keys) or "all runs"
         ax.plot(scans, [np.mean(by_scan[s]) for s in scans], marker="o", ms=3, lw=1.3,
                 label=label)
+    from matplotlib.ticker import MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
     ax.set_xlabel("Number of scans")
     ax.set_ylabel("Similarity score $S_M$")
     ax.set_title(f"{title}: $S_M$ after each scan (mean over seeds)")

@@ -45,14 +45,14 @@ def _job(r: StudyRun, out_dir: Path, worlds: StudyWorlds) -> Job:
 
 
 def _local(jobs: list[Job], workers: int):
-    """(job, result dict) as each run ends, on `workers` fresh processes."""
+    """The result dict of each run as it ends, on `workers` fresh processes."""
     # spawn, not fork: the parent may hold OpenMP threads (world builds), which fork breaks.
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
         futures = {pool.submit(execute_run, job): job for job in jobs}
         try:
             for fut in local_completed(futures):
-                yield futures[fut], _result(fut, futures[fut])
+                yield _result(fut, futures[fut])
         except BaseException:
             for fut in futures:
                 fut.cancel()
@@ -60,7 +60,7 @@ def _local(jobs: list[Job], workers: int):
 
 
 def _dask(jobs: list[Job], address: str):
-    """(job, result dict) as each run ends, on the Dask cluster at `address`."""
+    """The result dict of each run as it ends, on the Dask cluster at `address`."""
     try:
         from dask.distributed import Client, as_completed
     except ImportError:
@@ -73,7 +73,7 @@ def _dask(jobs: list[Job], address: str):
                                  pure=False): job for job in jobs}
         try:
             for fut in as_completed(list(futures)):
-                yield futures[fut], _result(fut, futures[fut])
+                yield _result(fut, futures[fut])
         except BaseException:
             client.cancel(list(futures))
             raise
@@ -117,7 +117,7 @@ def run_study(study: Study, out_dir: str | Path, workers: int = 1, scheduler: st
         stream = _dask(jobs, scheduler) if scheduler else _local(jobs, max(1, workers))
         with tqdm(total=len(runs), initial=summary.skipped, desc=f"study {study.name}",
                   unit="run", disable=not progress) as bar:
-            for job, result in stream:
+            for result in stream:
                 summary.ran += 1
                 if not result["ok"]:
                     summary.failed.append((result["id"], labels[result["id"]],

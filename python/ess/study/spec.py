@@ -40,8 +40,8 @@ from typing import Any
 
 from ess.config import SECTIONS, load_config
 from ess.errors import InputError
-from ess.yaml_input import read_yaml
 from ess.world.disturb import THESIS_VERSIONS
+from ess.yaml_input import read_yaml
 
 DISTURBANCES = ("none", *THESIS_VERSIONS, "thesis9")
 SPECIAL = ("disturbance", "pk")
