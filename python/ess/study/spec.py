@@ -40,25 +40,23 @@ from typing import Any
 
 from ess.config import SECTIONS, load_config
 from ess.errors import InputError
-from ess.world.disturb import THESIS_VERSIONS
+from ess.study.axes import (
+    DISTURBANCES,
+    SPECIAL,
+    VARIANT,
+    Axis,
+    bare_message,
+    check_overrides,
+    parse_axis,
+    parse_exclude,
+    parse_seeds,
+    parse_variants,
+)
 from ess.yaml_input import read_yaml
 
-DISTURBANCES = ("none", *THESIS_VERSIONS, "thesis9")
-SPECIAL = ("disturbance", "pk")
-VARIANT = "variant"  # the axis the `variants:` list becomes
+__all__ = ["DISTURBANCES", "SPECIAL", "VARIANT", "Axis", "Run", "Study", "load_study"]
 _TOP = {"name", "world", "density", "prior", "config", "axes", "variants", "seeds", "exclude"}
 _NAME = re.compile(r"[A-Za-z0-9_.-]+")
-
-
-@dataclass(frozen=True)
-class Axis:
-    """One swept aspect. `values` are the labels shown (a config value or a set's label);
-    `overrides[i]` is what value i sets. `named`: labelled sets, not one config key."""
-
-    name: str
-    values: tuple
-    overrides: tuple[dict, ...]
-    named: bool
 
 
 @dataclass(frozen=True)
@@ -107,14 +105,6 @@ class Study:
         return out
 
 
-def _bare(err: InputError) -> str:
-    """load_config's message without its 'command line: field ...:' prefix."""
-    text = str(err)
-    prefix = ": ".join(p for p in (str(err.path) if err.path is not None else None,
-                                   f"field '{err.field}'" if err.field else None) if p)
-    return text[len(prefix) + 2:] if prefix and text.startswith(prefix) else text
-
-
 def _resolve(path: Any, base: Path, yaml_path: Path, key: str) -> Path:
     if not isinstance(path, str) or not path:
         raise InputError(f"expected a path, got {path!r}", path=yaml_path, field=key)
@@ -146,122 +136,6 @@ def _flatten_config(data: Any, yaml_path: Path) -> dict:
     return out
 
 
-def _check_special(key: str, value: Any, yaml_path: Path, where: str) -> None:
-    if key == "disturbance" and value not in DISTURBANCES:
-        raise InputError(f"expected one of {', '.join(DISTURBANCES)}, got {value!r}",
-                         path=yaml_path, field=where)
-    if key == "pk" and not isinstance(value, bool):
-        raise InputError(f"expected true or false, got {value!r}", path=yaml_path, field=where)
-
-
-def _check_overrides(base: dict, extra: dict, yaml_path: Path, where: str) -> None:
-    """extra on top of base must load: a bad key or value is named where the YAML sets it."""
-    for key, value in extra.items():
-        if key in SPECIAL:
-            _check_special(key, value, yaml_path, f"{where}.{key}" if where else key)
-        elif key.partition(".")[0] not in SECTIONS:
-            raise InputError(f"unknown key (expected section.key with a section of "
-                             f"{', '.join(SECTIONS)}, or {' or '.join(SPECIAL)})",
-                             path=yaml_path, field=f"{where}.{key}" if where else key)
-    try:
-        load_config(overrides={**base, **{k: v for k, v in extra.items() if k not in SPECIAL}})
-    except InputError as err:
-        key = err.field or ""
-        raise InputError(_bare(err), path=yaml_path,
-                         field=f"{where}.{key}" if where and key else where or key) from None
-
-
-def _override_set(data: Any, yaml_path: Path, where: str) -> dict:
-    if not isinstance(data, dict) or not data:
-        raise InputError("expected a mapping of dotted config keys to values", path=yaml_path,
-                         field=where)
-    return {str(k): v for k, v in data.items()}
-
-
-def _axis(name: str, data: Any, base: dict, yaml_path: Path) -> Axis:
-    where = f"axes.{name}"
-    dotted = name in SPECIAL or name.partition(".")[0] in SECTIONS
-    if dotted:
-        if not isinstance(data, list) or not data:
-            raise InputError("expected a non-empty list of values", path=yaml_path, field=where)
-        sets = [{name: v} for v in data]
-        values = tuple(data)
-    else:
-        if not isinstance(data, dict) or not data:
-            raise InputError(f"'{name}' is no config key: expected labelled override sets "
-                             "({label: {section.key: value}})", path=yaml_path, field=where)
-        values = tuple(str(k) for k in data)
-        sets = [_override_set(v, yaml_path, f"{where}.{k}") for k, v in data.items()]
-    if len(set(map(repr, values))) < len(values):
-        raise InputError("values repeat", path=yaml_path, field=where)
-    for i, (value, overrides) in enumerate(zip(values, sets)):
-        if name in SPECIAL:
-            _check_special(name, value, yaml_path, where)
-        elif dotted:
-            try:
-                load_config(overrides={**base, **overrides})
-            except InputError as err:
-                raise InputError(f"value {i + 1} ({value!r}): {_bare(err)}", path=yaml_path,
-                                 field=where) from None
-        else:
-            _check_overrides(base, overrides, yaml_path, f"{where}.{value}")
-    return Axis(name, values, tuple(sets), not dotted)
-
-
-def _variants(data: Any, base: dict, yaml_path: Path) -> Axis:
-    if not isinstance(data, list) or not data:
-        raise InputError("expected a non-empty list of labelled override sets", path=yaml_path,
-                         field="variants")
-    labels, sets = [], []
-    for i, item in enumerate(data):
-        where = f"variants[{i}]"
-        item = dict(_override_set(item, yaml_path, where))
-        label = item.pop("label", None)
-        if not isinstance(label, str) or not label:
-            raise InputError("expected a 'label' (text)", path=yaml_path, field=f"{where}.label")
-        if label in labels:
-            raise InputError(f"label '{label}' repeats", path=yaml_path, field=f"{where}.label")
-        _check_overrides(base, item, yaml_path, where)
-        labels.append(label)
-        sets.append(item)
-    return Axis(VARIANT, tuple(labels), tuple(sets), True)
-
-
-def _seeds(data: Any, yaml_path: Path) -> tuple[int, ...]:
-    if data is None:
-        return (0,)
-    ok = (isinstance(data, list) and data and len(set(data)) == len(data)
-          and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in data))
-    if not ok:
-        raise InputError(f"expected a list of different integers >= 0, got {data!r}",
-                         path=yaml_path, field="seeds")
-    return tuple(data)
-
-
-def _exclude(data: Any, axes: tuple[Axis, ...], yaml_path: Path) -> tuple[dict, ...]:
-    if data is None:
-        return ()
-    if not isinstance(data, list):
-        raise InputError("expected a list of {axis: value} mappings", path=yaml_path,
-                         field="exclude")
-    by_name = {a.name: a for a in axes}
-    rules = []
-    for i, rule in enumerate(data):
-        where = f"exclude[{i}]"
-        if not isinstance(rule, dict) or not rule:
-            raise InputError("expected a mapping {axis: value}", path=yaml_path, field=where)
-        for key, value in rule.items():  # a typo here would silently exclude nothing
-            if key not in by_name:
-                raise InputError(f"no such axis; axes: {', '.join(by_name)}", path=yaml_path,
-                                 field=f"{where}.{key}")
-            if not any(type(v) is type(value) and v == value for v in by_name[key].values):
-                raise InputError(f"{value!r} is none of the axis' values "
-                                 f"{list(by_name[key].values)}", path=yaml_path,
-                                 field=f"{where}.{key}")
-        rules.append(dict(rule))
-    return tuple(rules)
-
-
 def load_study(path: str | Path) -> Study:
     """The study in `path`, every run's config already loaded once (a typo fails now, not
     hours into the sweep). InputError names the file and the key."""
@@ -289,21 +163,21 @@ def load_study(path: str | Path) -> Study:
             and math.isfinite(density) and density > 0):
         raise InputError(f"expected a number > 0, got {density!r}", path=path, field="density")
     config = _flatten_config(data.get("config"), path)
-    _check_overrides({}, config, path, "config")
+    check_overrides({}, config, path, "config")
     axes_data = data.get("axes") or {}
     if not isinstance(axes_data, dict):
         raise InputError("expected a mapping {axis: values}", path=path, field="axes")
     if VARIANT in axes_data:
         raise InputError(f"'{VARIANT}' is the axis of the variants list; use variants:",
                          path=path, field=f"axes.{VARIANT}")
-    axes = [_axis(str(k), v, config, path) for k, v in axes_data.items()]
+    axes = [parse_axis(str(k), v, config, path) for k, v in axes_data.items()]
     if data.get("variants") is not None:
-        axes.insert(0, _variants(data["variants"], config, path))
+        axes.insert(0, parse_variants(data["variants"], config, path))
     if not axes:
         raise InputError("nothing to sweep: give axes or variants", path=path, field="axes")
-    study = Study(path, name, world, float(density), prior, config, tuple(axes),
-                  _seeds(data.get("seeds"), path), _exclude(data.get("exclude"), tuple(axes),
-                                                             path))
+    seeds = parse_seeds(data.get("seeds"), path)
+    exclude = parse_exclude(data.get("exclude"), tuple(axes), path)
+    study = Study(path, name, world, float(density), prior, config, tuple(axes), seeds, exclude)
     _check_runs(study)
     return study
 
@@ -326,5 +200,5 @@ def _check_runs(study: Study) -> None:
             load_config(overrides=run.overrides)
         except InputError as err:
             combo = ", ".join(f"{k}={v}" for k, v in run.values.items())
-            raise InputError(f"the combination {combo}: {_bare(err)}", path=study.path,
+            raise InputError(f"the combination {combo}: {bare_message(err)}", path=study.path,
                              field=err.field) from None
