@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import shutil
+import signal
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures import as_completed as local_completed
 from dataclasses import dataclass, field
@@ -44,19 +45,40 @@ def _job(r: StudyRun, out_dir: Path, worlds: StudyWorlds) -> Job:
                r.record())
 
 
+def _ignore_sigint() -> None:
+    """Worker start-up: Ctrl-C reaches the whole process group; the parent alone handles it
+    (a worker would otherwise report its run as failed and start the next queued one)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Cancels what is queued and ends the running runs now (their folders have no
+    done.json, so the next `ess study` runs them again)."""
+    if hasattr(pool, "terminate_workers"):  # Python 3.14+
+        pool.terminate_workers()
+        return
+    # No public way before 3.14; shutdown forgets the processes, so take them first.
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+
+
 def _local(jobs: list[Job], workers: int):
     """The result dict of each run as it ends, on `workers` fresh processes."""
     # spawn, not fork: the parent may hold OpenMP threads (world builds), which fork breaks.
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                               initializer=_ignore_sigint)
+    try:
         futures = {pool.submit(execute_run, job): job for job in jobs}
-        try:
-            for fut in local_completed(futures):
-                yield _result(fut, futures[fut])
-        except BaseException:
-            for fut in futures:
-                fut.cancel()
-            raise
+        for fut in local_completed(futures):
+            yield _result(fut, futures[fut])
+    except BaseException:  # Ctrl-C (or an error here): do not wait for the queued runs
+        _stop_workers(pool)
+        raise
+    finally:
+        pool.shutdown(wait=True)
 
 
 def _dask(jobs: list[Job], address: str):
