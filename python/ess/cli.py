@@ -11,6 +11,7 @@ from ess import __version__
 from ess.errors import InputError
 from ess.evaluation import commands as evaluation_commands
 from ess.ros import commands as ros_commands
+from ess.study import commands as study_commands
 
 # Reference cloud density of the demo hall: 400 points/m² (one per 5 × 5 cm) keeps the folder
 # near 50 MB; `ess world build --density 10000` gives the thesis' 1 point/cm².
@@ -123,6 +124,7 @@ def _parser() -> argparse.ArgumentParser:
 
     ros_commands.add_parsers(sub, _positive)
     evaluation_commands.add_parsers(sub)
+    study_commands.add_parsers(sub)
 
     demo = sub.add_parser("demo", help="build the bundled sample hall and run a whole mission "
                                        "in it (15 PK + 25 NBS scans)")
@@ -327,6 +329,7 @@ COMMANDS = {
     ("demo", None): _cmd_demo,
     **ros_commands.COMMANDS,
     **evaluation_commands.COMMANDS,
+    **study_commands.COMMANDS,
 }
 
 
