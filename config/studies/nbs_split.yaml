@@ -1,7 +1,7 @@
 # Thesis §4.2.3: how many of the 30 SPs to plan ahead in the PK phase — none, 8 or 15 — for
 # two angular-resolution combinations. Figure: curves.png (Fig. 4.13).
 name: nbs_split
-world: ../worlds/factory_hall.csv  # the factory model of §4.2.1 (10 cm voxels)
+world: ../worlds/factory_hall_open.csv  # §4.2.1 factory model, fences removed as in chapter 4
 density: 400           # reference points/m² (one per 5 × 5 cm): enough for 10 cm voxels
 prior: null            # the PK phase plans on the undisturbed twin
 config:

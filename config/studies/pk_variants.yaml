@@ -3,7 +3,8 @@
 # 12 variants × 3 angular combinations × 2 sensor heights × 3 disturbed versions × 3 seeds
 # = 648 runs of the PK phase alone: meant for a Dask cluster (--scheduler) or a long night.
 name: pk_variants
-world: ../worlds/factory_hall.csv  # §4.2.1 model 1: the factory, 50 × 34 × 10 m at 10 cm;
+world: ../worlds/factory_hall_open.csv  # §4.2.1 model 1: the factory, 50 × 34 × 10 m at 10 cm,
+                                   #   without fences and doors as in all of chapter 4;
                                    #   model 2 (the cell, 15 × 12 × 10 m at 2 cm) is
                                    #   ../worlds/factory_cell.csv: copy this file and change it
 density: 400           # reference points/m² (one per 5 × 5 cm): enough for 10 cm voxels

@@ -2,7 +2,7 @@
 # hall with 9 shifted objects (§4.1.2, §4.3.2) and in the small disturbance of §4.2 (§4.3.3).
 # curves.png shows S_M after 25, 30, 35 and 40 SPs, the points §4.3 evaluates.
 name: robot_sim
-world: ../worlds/factory_hall.csv  # the factory hall of §4.1 and §4.2
+world: ../worlds/factory_hall_open.csv  # the hall of §4.1–§4.3: chapter 4 removed fences and doors
 density: 400           # reference points/m² (one per 5 × 5 cm)
 prior: null            # the PK phase plans on the undisturbed twin (the "reference model")
 config:
@@ -29,3 +29,7 @@ axes:
   disturbance: [thesis9, small]
 
 seeds: [0]             # §4.3 ran each experiment once
+
+# Table 4.7 / Figs. 4.17–4.25: the gathered TLS data scored against the truth, the objects
+# checked against the undisturbed twin, after 25, 30, 35 and 40 SPs.
+evaluate: {after: [25, 30, 35]}

@@ -119,6 +119,13 @@ def test_the_bundled_studies_load_with_the_thesis_run_counts():
         counts[name] = len(study_runs(study))
         assert study.config["mission.mode"] == ("robot" if name == "robot_sim" else "point")
     assert counts == {"pk_variants": 12 * 3 * 2 * 3 * 3, "nbs_split": 3 * 2 * 3, "robot_sim": 4}
+    naex = load_study(ROOT / "config" / "studies" / "naex.yaml")
+    assert len(study_runs(naex)) == 2 and naex.config["mission.planner"] == "frontier"
+    assert naex.evaluate == ()
+    assert load_study(ROOT / "config" / "studies" / "robot_sim.yaml").evaluate == (25, 30, 35)
+    for name in ("pk_variants", "nbs_split", "robot_sim", "naex"):  # chapter 4 has no fences
+        assert load_study(ROOT / "config" / "studies" / f"{name}.yaml").world.name == \
+            "factory_hall_open.csv"
 
 
 def test_disturbed_worlds_are_built_once_and_the_prior_stays_undisturbed(tmp_path):

@@ -127,6 +127,22 @@ def parse_seeds(data: Any, yaml_path: Path) -> tuple[int, ...]:
     return tuple(data)
 
 
+def parse_evaluate(data: Any, yaml_path: Path) -> tuple[int, ...] | None:
+    """`evaluate:` None/false: no evaluation; true: `ess evaluate` after the mission; a mapping
+    {after: [25, 30, 35, 40]}: also after the first k scans (Table 4.7)."""
+    if data is None or data is False:
+        return None
+    if data is True:
+        return ()
+    after = data.get("after") if isinstance(data, dict) else None
+    ok = (isinstance(data, dict) and set(data) <= {"after"} and isinstance(after, list)
+          and all(isinstance(k, int) and not isinstance(k, bool) and k >= 1 for k in after))
+    if not ok:
+        raise InputError(f"expected true or {{after: [scan counts >= 1]}}, got {data!r}",
+                         path=yaml_path, field="evaluate")
+    return tuple(sorted(set(after)))
+
+
 def parse_exclude(data: Any, axes: tuple[Axis, ...], yaml_path: Path) -> tuple[dict, ...]:
     if data is None:
         return ()

@@ -11,6 +11,7 @@ labelled Table 4.5 variants can still be compared by planner.first, planner.dims
 from __future__ import annotations
 
 import csv
+import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -114,10 +115,40 @@ def _write_csv(path: Path, header: list[str], rows) -> None:
         writer.writerows([_text(v) for v in row] for row in rows)
 
 
+EVALUATION_COLUMNS = ["scans", "border_m", "threshold_m", "tn", "fp", "fn", "tp",
+                      "not_evaluable", "accuracy", "sensitivity", "precision", "evaluable",
+                      "density_p50_m", "median_abs_dx_m", "median_abs_dy_m", "median_abs_dz_m"]
+
+
+def evaluation_rows(table: ResultTable, out_dir: Path):
+    """evaluation.csv rows: per run, per scan count it was scored after, per border and
+    threshold, the confusion matrix (Table 4.7) with the alignment and density figures."""
+    for row in table.rows:
+        path = out_dir / "runs" / row["id"] / MISSION / "evaluation" / "evaluation.json"
+        if not path.is_file():
+            continue
+        result = json.loads(path.read_text(encoding="utf-8"))
+        for step in result["after"]:
+            pct = step["pose_error_percentiles"]
+            common = [step["objects"]["evaluable"], step["density"]["objects"].get("p50"),
+                      *(pct.get(a, {}).get("median_abs") for a in ("dx", "dy", "dz"))]
+            for border, by_threshold in step["classification"].items():
+                for threshold, c in by_threshold.items():
+                    yield [row["id"], row["label"], *(row[f] for f in table.factors),
+                           row["seed"], step["scans"], border, threshold,
+                           *(c[k] for k in ("tn", "fp", "fn", "tp", "not_evaluable",
+                                            "accuracy", "sensitivity", "precision")), *common]
+
+
 def write_tables(study: Study, runs: list[StudyRun], out_dir: str | Path) -> ResultTable:
-    """results.csv and curves.csv from the finished runs; returns the table for the plots."""
+    """results.csv and curves.csv (and evaluation.csv for a study that evaluates) from the
+    finished runs; returns the table for the plots."""
     out_dir = Path(out_dir)
     table = collect(study, runs, out_dir)
+    if study.evaluate is not None:
+        _write_csv(out_dir / "evaluation.csv",
+                   ["id", "label", *table.factors, "seed", *EVALUATION_COLUMNS],
+                   evaluation_rows(table, out_dir))
     cols = table.columns
     _write_csv(out_dir / "results.csv", cols, ([row[c] for c in cols] for row in table.rows))
     curve_rows = ([rid, *(getattr(c, h) for h in COVERAGE_HEADER)]

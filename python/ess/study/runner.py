@@ -38,11 +38,11 @@ class StudySummary:
     outputs: list[Path] = field(default_factory=list)  # tables and plots written
 
 
-def _job(r: StudyRun, out_dir: Path, worlds: StudyWorlds) -> Job:
+def _job(r: StudyRun, out_dir: Path, worlds: StudyWorlds, evaluate) -> Job:
     prior = worlds.prior(r.run.disturbance)
     return Job(str(r.folder(out_dir)), str(worlds.truth(r.run.disturbance, r.run.seed)),
                str(prior) if prior else None, r.run.overrides, r.run.seed, r.run.pk,
-               r.record())
+               r.record(), evaluate)
 
 
 def _ignore_sigint() -> None:
@@ -131,7 +131,7 @@ def run_study(study: Study, out_dir: str | Path, workers: int = 1, scheduler: st
             shutil.rmtree(r.folder(out_dir))
     worlds = StudyWorlds(study, out_dir)
     worlds.prepare({(r.run.disturbance, r.run.seed) for r in pending}, progress=progress)
-    jobs = [_job(r, out_dir, worlds) for r in pending]
+    jobs = [_job(r, out_dir, worlds, study.evaluate) for r in pending]
     for job in jobs:
         Path(job.folder).mkdir(parents=True)
     labels = {r.id: r.label for r in runs}

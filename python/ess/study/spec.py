@@ -22,6 +22,8 @@ Format (every key but `name`, `world` and one of `axes`/`variants` is optional):
     seeds: [0, 1, 2]                  # every combination runs once per seed (default [0])
     exclude:                          # combinations to skip (axis: value, or variant: label)
       - {planner.parts: 1, planner.first: best}
+    evaluate: {after: [25, 30, 35, 40]}  # `ess evaluate` of each mission against its truth,
+                                      #   the prior as the twin (true: after all scans only)
 
 Two keys are special wherever overrides are given. `disturbance`: the truth is the world
 disturbed by Table 4.3's version (small, medium, big) or by §4.1.2's nine explicit shifts
@@ -48,6 +50,7 @@ from ess.study.axes import (
     bare_message,
     check_overrides,
     parse_axis,
+    parse_evaluate,
     parse_exclude,
     parse_seeds,
     parse_variants,
@@ -55,7 +58,8 @@ from ess.study.axes import (
 from ess.yaml_input import read_yaml
 
 __all__ = ["DISTURBANCES", "SPECIAL", "VARIANT", "Axis", "Run", "Study", "load_study"]
-_TOP = {"name", "world", "density", "prior", "config", "axes", "variants", "seeds", "exclude"}
+_TOP = {"name", "world", "density", "prior", "config", "axes", "variants", "seeds", "exclude",
+        "evaluate"}
 _NAME = re.compile(r"[A-Za-z0-9_.-]+")
 
 
@@ -82,6 +86,7 @@ class Study:
     axes: tuple[Axis, ...]
     seeds: tuple[int, ...]
     exclude: tuple[dict, ...]
+    evaluate: tuple[int, ...] | None = None  # None: no evaluation; else the --after counts
 
     def runs(self) -> list[Run]:
         """Every combination of the axes, once per seed, the excluded ones left out."""
@@ -177,7 +182,8 @@ def load_study(path: str | Path) -> Study:
         raise InputError("nothing to sweep: give axes or variants", path=path, field="axes")
     seeds = parse_seeds(data.get("seeds"), path)
     exclude = parse_exclude(data.get("exclude"), tuple(axes), path)
-    study = Study(path, name, world, float(density), prior, config, tuple(axes), seeds, exclude)
+    study = Study(path, name, world, float(density), prior, config, tuple(axes), seeds, exclude,
+                  parse_evaluate(data.get("evaluate"), path))
     _check_runs(study)
     return study
 

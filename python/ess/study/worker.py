@@ -24,6 +24,20 @@ class Job:
     seed: int
     use_pk: bool
     record: dict  # id, label, values, ... (copied into done.json / failed.json)
+    evaluate: tuple[int, ...] | None = None  # `ess evaluate` afterwards, after these k too
+
+
+def _evaluate(job: Job, mission: Path, config) -> None:
+    """mission/evaluation: the gathered data scored against the truth, the prior as the twin
+    (the objects are checked where the plan said they stand), after each k the mission got
+    to (a mission that stopped early has fewer scans)."""
+    from ess.evaluation.evaluate import evaluate_mission
+    from ess.evaluation.gathered import load_gathered
+
+    scans = load_gathered(mission).scans
+    after = [k for k in job.evaluate if k < scans] or None
+    evaluate_mission(mission, Path(job.truth), Path(job.prior or job.truth), after,
+                     mission / "evaluation", config, progress=False)
 
 
 def execute_run(job: Job) -> dict:
@@ -39,6 +53,8 @@ def execute_run(job: Job) -> dict:
         reason = simulate(Path(job.truth), folder / MISSION, config,
                           Path(job.prior) if job.prior else None, job.seed,
                           use_pk=job.use_pk, progress=False)
+        if job.evaluate is not None:
+            _evaluate(job, folder / MISSION, config)
     except Exception as err:  # the study goes on; the record says what went wrong
         message = f"{type(err).__name__}: {err}"
         write_json(folder / FAILED, {**job.record, "message": message,

@@ -1,0 +1,22 @@
+# Thesis §4.1: the frontier-based exploration baseline (Naex) in the hall (Naex 1) and in the
+# hall with 9 objects shifted by 0.1–0.2 m (Naex 2), LiDAR only, no static scans. The
+# gathered cloud is the LiDAR map (2 cm points, §4.1), scored like every ESS mission.
+# Compare with robot_sim.yaml (ESS, §4.3) on the same hall and the same 9 shifts (seed 0).
+name: naex
+world: ../worlds/factory_hall_open.csv  # chapter 4's hall without fences and doors
+density: 400           # reference points/m² (one per 5 × 5 cm)
+prior: null            # Naex has no prior; the twin the objects are checked against is the
+                       #   undisturbed hall
+config:
+  mission:
+    planner: frontier  # §2.6 / §4.1: Naex, frontier exploration with the LiDAR
+  nbs:
+    time_budget_s: 2100  # §4.1.1: "The first experiment lasted 35 minutes"
+
+variants:
+  - {label: Naex 1 - reference model, disturbance: none}
+  - {label: Naex 2 - 9 shifted objects, disturbance: thesis9}
+
+seeds: [0]             # §4.1 ran each experiment once; seed 0 draws the same 9 shifts as
+                       #   robot_sim.yaml
+evaluate: true         # Tables 4.1 / 4.2, Figs. 4.2–4.9
