@@ -99,6 +99,9 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--config", type=Path)
     sim.add_argument("--joy-script", type=Path, metavar="FILE",
                      help="timed game-pad events of a scripted operator (YAML, see README)")
+    sim.add_argument("--planner", choices=("ess", "frontier"),
+                     help="ess: PK + NBS static scans; frontier: the LiDAR-only frontier "
+                          "baseline of §4.1 (default: mission.planner of the config)")
     sim.add_argument("--seed", type=int, default=0)
 
     info = sub.add_parser("map", help="OctoMap files").add_subparsers(dest="map_command",
@@ -201,7 +204,8 @@ def _cmd_simulate(args) -> None:
     from ess.config import load_config
     from ess.sim.simulate import simulate
 
-    overrides = {"nbs.max_sps": args.max_sps, "planner.seed": args.seed}
+    overrides = {"nbs.max_sps": args.max_sps, "planner.seed": args.seed,
+                 "mission.planner": args.planner}
     pk_sps = args.pk_sps
     if pk_sps is not None and pk_sps < 0:
         raise InputError(f"expected 0 or more, got {pk_sps}", field="--pk-sps")
@@ -211,7 +215,9 @@ def _cmd_simulate(args) -> None:
     reason = simulate(args.truth, args.output, config, args.prior, args.seed,
                       use_pk=pk_sps != 0, joy_script=args.joy_script)
     print(f"mission stopped: {reason}")
-    print(f"mission folder: {args.output} (journal.jsonl, coverage.png, static.bt, tls.ply, ...)")
+    frontier = config.mission.planner == "frontier"
+    data = "gathered.ply, lidar.ply" if frontier else "static.bt, tls.ply"
+    print(f"mission folder: {args.output} (journal.jsonl, coverage.png, {data}, ...)")
 
 
 def _cmd_map_info(args) -> None:

@@ -221,6 +221,18 @@ class MissionConfig:
 
 
 @dataclass(frozen=True)
+class FrontierConfig:
+    """The §4.1 frontier-exploration baseline (config/frontier.yaml has the reasons)."""
+
+    min_cluster_cells: int = _rule(ge=1)  # smaller frontier clusters are noise, not goals
+    cost_offset_m: float = _rule(ge=0)  # added to every path length: a goal's fixed cost
+    goal_tolerance_m: float = _rule(ge=0)  # frontier cells this near a dead goal are skipped
+    min_progress_cells: int = _rule(ge=0)  # a goal reached with fewer new known cells: dead
+    max_failures: int = _rule(ge=1)  # goals failed in a row before the mission stops
+    gathered_voxel_m: float = _rule(gt=0)  # gathered.ply: one point per voxel of this edge
+
+
+@dataclass(frozen=True)
 class Config:
     planner: PlannerConfig
     robot: RobotConfig
@@ -231,11 +243,12 @@ class Config:
     teleop: TeleopConfig
     ros: RosConfig
     mission: MissionConfig
+    frontier: FrontierConfig
 
 
 SECTIONS = {"planner": PlannerConfig, "robot": RobotConfig, "nbs": NbsConfig, "tls": ScannerConfig,
             "lidar": ScannerConfig, "control": ControlConfig, "teleop": TeleopConfig,
-            "ros": RosConfig, "mission": MissionConfig}
+            "ros": RosConfig, "mission": MissionConfig, "frontier": FrontierConfig}
 _ORDERED = {ScannerConfig: [("min_range_m", "max_range_m"), ("v_min_deg", "v_max_deg")]}
 _LIMITS = {"gt": (operator.gt, ">"), "ge": (operator.ge, ">="), "le": (operator.le, "<=")}
 _CLI = "command line"
@@ -388,7 +401,8 @@ def load_config(path: str | Path | None = None, overrides: Mapping | None = None
     if not isinstance(scanners, dict) or not isinstance(scanners.get("presets"), dict):
         raise InputError("expected a mapping with 'presets', 'tls', 'lidar'", path=scanners_path)
     layers = _Layers(scanners["presets"], scanners_path)
-    for section in ("planner", "robot", "nbs", "control", "teleop", "ros", "mission"):
+    for section in ("planner", "robot", "nbs", "control", "teleop", "ros", "mission",
+                    "frontier"):
         layers.section(section, _read_yaml(config_path(f"{section}.yaml")),
                        config_path(f"{section}.yaml"))
     for section in ("tls", "lidar"):

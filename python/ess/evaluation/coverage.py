@@ -17,13 +17,13 @@ from pathlib import Path
 from ess.errors import InputError
 from ess.fileio import atomic_path
 
-PHASES = ("PK", "NBS")
+PHASES = ("PK", "NBS", "frontier")  # frontier: a goal of the §4.1 baseline (no scans)
 
 
 @dataclass(frozen=True)
 class CoverageRow:
-    scan: int  # 1-based scan number
-    phase: str  # "PK" (planned ahead from prior knowledge) or "NBS" (chosen online)
+    scan: int  # 1-based scan number (the frontier baseline: reached goal number)
+    phase: str  # "PK" (planned ahead from prior knowledge), "NBS" (chosen online), "frontier"
     x: float
     y: float
     t_s: float  # mission time at the end of the scan
@@ -104,16 +104,22 @@ def read_rows(path: str | os.PathLike) -> list[CoverageRow]:
 
 
 # Fig. 4.13 style: one colour per data source, solid S and dashed S_M.
-_SERIES = (("S_tls", "TLS data, $S$", "tab:blue", "-", "o"),
-           ("SM_tls", "TLS data, $S_M$", "tab:blue", "--", "s"),
-           ("S_static", "static model, $S$", "tab:red", "-", "o"),
-           ("SM_static", "static model, $S_M$", "tab:red", "--", "s"))
+# {} is the name of the data source (`sources` of plot_coverage).
+_SERIES = (("S_tls", "{}, $S$", "tab:blue", "-", "o", 0),
+           ("SM_tls", "{}, $S_M$", "tab:blue", "--", "s", 0),
+           ("S_static", "{}, $S$", "tab:red", "-", "o", 1),
+           ("SM_static", "{}, $S_M$", "tab:red", "--", "s", 1))
 _SHADE = {"PK": ("#dbe9f6", "PK scans (planned ahead)"),
-          "NBS": ("#fdebd3", "NBS scans (chosen online)")}
+          "NBS": ("#fdebd3", "NBS scans (chosen online)"),
+          "frontier": ("#e2f2dc", "frontier goals reached")}
 
 
-def plot_coverage(rows: list[CoverageRow], path_png: str | os.PathLike, title: str = "") -> None:
-    """Similarity vs scan number, PK and NBS scans shaded apart; written atomically."""
+def plot_coverage(rows: list[CoverageRow], path_png: str | os.PathLike, title: str = "",
+                  sources: tuple[str, str] = ("TLS data", "static model"),
+                  xlabel: str = "Number of scans") -> None:
+    """Similarity vs scan number, PK and NBS scans shaded apart; written atomically.
+    sources: what the *_tls and *_static columns hold (the frontier baseline: the gathered
+    LiDAR points and the LiDAR map)."""
     # Figure API without pyplot: no global state, no GUI backend, safe in worker processes.
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
@@ -130,9 +136,9 @@ def plot_coverage(rows: list[CoverageRow], path_png: str | os.PathLike, title: s
             start = i
     scans = [r.scan for r in rows]
     handles = []
-    for name, label, color, style, marker in _SERIES:
+    for name, label, color, style, marker, source in _SERIES:
         (line,) = ax.plot(scans, [getattr(r, name) for r in rows], color=color, ls=style,
-                          marker=marker, ms=3.5, lw=1.4, label=label)
+                          marker=marker, ms=3.5, lw=1.4, label=label.format(sources[source]))
         handles.append(line)
     handles += [Patch(color=c, label=text) for phase, (c, text) in _SHADE.items()
                 if any(r.phase == phase for r in rows)]
@@ -143,7 +149,7 @@ def plot_coverage(rows: list[CoverageRow], path_png: str | os.PathLike, title: s
     else:
         ax.text(0.5, 0.5, "no scans yet", ha="center", va="center", transform=ax.transAxes)
     ax.xaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
-    ax.set_xlabel("Number of scans")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel("Similarity score")
     ax.set_title(title or "Similarity score after each scan")
     ax.grid(True, alpha=0.3)

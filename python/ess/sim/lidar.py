@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from ess.config import ScannerConfig
+from ess.sim.clouds import NO_OBJECT
 
 if TYPE_CHECKING:
     from ess.sim.ground_truth import GroundTruth
@@ -143,13 +144,24 @@ class LidarModel:
         """One revolution at the true pose (x, y, yaw): points in the world frame (rng None:
         no noise). reported_pose: the pose the robot believes it has (pose noise); the cloud
         and origin are then where it would register them, as a mapping stack would."""
+        return self.scan_labelled(world, pose, rng, reported_pose, labels=False)[0]
+
+    def scan_labelled(self, world: GroundTruth, pose, rng: np.random.Generator | None = None,
+                      reported_pose=None, labels: bool = True) -> tuple[LidarScan, np.ndarray]:
+        """scan() and the (N,) int32 object id of each point: the majority id of the truth
+        voxel its ray ended in (as the TLS model labels its points; NO_OBJECT without a
+        reference cloud or when labels is False)."""
         origin = self.origin(world, pose)
         dirs = np.ascontiguousarray(_rotate(self.directions, pose[2]))
-        hit, ranges, _ = surface_hits(world, origin, dirs, self.config.max_range_m,
-                                      self.threads)
-        points, _ = measure(origin, dirs[hit], ranges, self.config, rng)
+        hit, ranges, end = surface_hits(world, origin, dirs, self.config.max_range_m,
+                                        self.threads)
+        points, kept = measure(origin, dirs[hit], ranges, self.config, rng)
+        ids = np.full(len(points), NO_OBJECT, np.int32)
+        if labels and world.has_reference and len(points):
+            vox = world.voxel_index(end[kept])
+            ids = np.where(vox >= 0, world.voxel_object_ids[vox], NO_OBJECT).astype(np.int32)
         if reported_pose is not None:
             believed = self.origin(world, reported_pose)
             points = reframe(points, origin, pose[2], believed, reported_pose[2])
             origin = believed
-        return LidarScan(points, origin)
+        return LidarScan(points, origin), ids

@@ -15,7 +15,10 @@ from ess.fileio import atomic_path
 from ess.planning.grid2d import FREE, OCCUPIED, Grid2D
 from ess.planning.plot import DPI, PATH_COLOUR, map_figure
 
-PHASE_COLOURS = {"PK": "#1f5fbf", "NBS": "#e07b00"}  # the shades of coverage.png, darker
+PHASE_COLOURS = {"PK": "#1f5fbf", "NBS": "#e07b00",  # the shades of coverage.png, darker
+                 "frontier": "#2e8b3e"}
+PHASE_LABELS = {"PK": "PK scan (order)", "NBS": "NBS scan (order)",
+                "frontier": "frontier goal reached (order)"}
 CELL_COLOURS = {"free": (255, 255, 255), "obstacle": (90, 90, 90), "unknown": (200, 200, 200)}
 
 
@@ -31,7 +34,8 @@ def plot_mission(grid: Grid2D, trajectory: np.ndarray, events: list[dict],
                  start_xy, path: str | os.PathLike, title: str = "") -> Figure:
     """Writes the picture to `path` (PNG, atomically); returns its Figure.
 
-    trajectory: (K, 2+) driven x, y; events: the journal's records (scan, unreachable)."""
+    trajectory: (K, 2+) driven x, y; events: the journal's records (scan, unreachable); a
+    'scan' of phase 'frontier' is a frontier goal reached."""
     fig, ax = map_figure(grid, _cells(grid))
     route = np.asarray(trajectory, float).reshape(len(trajectory), -1)
     if len(route):
@@ -54,7 +58,7 @@ def plot_mission(grid: Grid2D, trajectory: np.ndarray, events: list[dict],
                for name, c in CELL_COLOURS.items()]
     handles += [Line2D([], [], color=PATH_COLOUR, lw=1.2, label="driven path")]
     handles += [Line2D([], [], ls="", marker="o", mfc=PHASE_COLOURS[p], mec="white",
-                       label=f"{p} scan (order)") for p in phases]
+                       label=PHASE_LABELS[p]) for p in phases]
     if len(lost):
         handles.append(Line2D([], [], ls="", marker="x", mew=2.0, color="red",
                               label="goal given up"))

@@ -7,6 +7,7 @@ from pathlib import Path
 from ess.config import Config
 from ess.errors import InputError
 from ess.planning.run_plan import run_plan
+from ess.sim.frontier_mission import run_frontier_mission
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.mission import run_mission
 from ess.sim.operator_script import load_joy_script
@@ -18,6 +19,7 @@ def simulate(truth: Path, out: Path, config: Config, prior: Path | None, seed: i
              blockers: list[Blocker] = ()) -> str:
     """PK plan (config.planner.sps SPs) on the prior into out/plan unless not use_pk, then
     a mission of at most config.nbs.max_sps scans in the truth; returns why it stopped.
+    mission.planner 'frontier': the §4.1 baseline instead (no plan, no prior, no scans).
     joy_script: timed game-pad events (ess.sim.operator_script); blockers: obstacles the
     navigation does not see."""
     out = Path(out)
@@ -25,6 +27,8 @@ def simulate(truth: Path, out: Path, config: Config, prior: Path | None, seed: i
         raise InputError("mission folder exists and is not empty (choose a new one)", path=out)
     events = load_joy_script(joy_script) if joy_script is not None else None
     world = GroundTruth.load(truth)
+    if config.mission.planner == "frontier":
+        return run_frontier_mission(world, out, config, seed, progress)
     pk = []
     if use_pk:
         result = run_plan(prior or truth, out / "plan", config, start=world.start_xy,

@@ -18,7 +18,8 @@ import numpy as np
 
 from ess.config import Config
 from ess.maps import DenseGrid, OccupancyMap
-from ess.planning.grid2d import FREE, Grid2D
+from ess.planning.grid2d import Grid2D
+from ess.planning.lidar_grid import free_where_standing, lidar_band_grid
 from ess.planning.nbs.core import gains
 from ess.planning.visibility import sphere_directions
 
@@ -48,16 +49,8 @@ class NbsPlanner:
         self.rejected: list[tuple[float, float]] = []  # targets the robot could not reach
 
     def footprint_grid(self, world_model: OccupancyMap) -> Grid2D:
-        """Cells where the robot's footprint is known free in the world model (§3.4.4).
-
-        The band starts clear of the floor's LiDAR noise: floor hits scatter by about two
-        range-noise sigmas above the floor voxel, and counted as obstacles they would wall
-        the robot in (on the sample hall they doubled the occupied cells).
-        """
-        lo, hi = self.config.planner.z_band
-        noise = max(self.config.lidar.range_noise_m, self.config.lidar.range_noise_far_m)
-        lo = max(lo, 2.0 * noise + world_model.resolution)
-        grid = Grid2D.from_octree(world_model, self.floor_z + lo, self.floor_z + hi)
+        """Cells where the robot's footprint is known free in the world model (§3.4.4)."""
+        grid = lidar_band_grid(world_model, self.config, self.floor_z)
         return grid.inflate(self.config.robot.inflation_m, unknown_as_occupied=True)
 
     def sample(self, footprint: Grid2D, position) -> np.ndarray:
@@ -66,12 +59,7 @@ class NbsPlanner:
         here = footprint.world_to_cell(np.asarray(position, float)[None, :2])[0]
         if not footprint.contains(here[None])[0]:
             return np.zeros((0, 2))
-        # Where the robot stands is free, whatever its LiDAR could not see below itself.
-        data = footprint.data.copy()
-        r = int(np.ceil(self.config.robot.inflation_m / footprint.resolution)) + 1
-        yy, xx = np.ogrid[:data.shape[0], :data.shape[1]]
-        data[(xx - here[0]) ** 2 + (yy - here[1]) ** 2 <= r * r] = FREE
-        around = Grid2D(data, footprint.resolution, footprint.origin)
+        around = free_where_standing(footprint, here, self.config.robot.inflation_m)
         reachable = around.reachable(tuple(int(v) for v in here))
         side = nbs.neighbourhood_m
         found = np.zeros((0, 2))

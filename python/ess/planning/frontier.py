@@ -1,0 +1,205 @@
+"""Frontier-based exploration (thesis §2.6, the Naex baseline of §4.1) as a plain object.
+
+Whoever drives the robot (the simulator's frontier mission, later the ROS node) feeds it the
+LiDAR clouds and asks for the next goal; it never drives and never waits:
+
+    planner = FrontierPlanner(config, resolution, floor_z)
+    planner.add_cloud(points, sensor_pose)   # every LiDAR cloud, at the pose it was taken
+    decision = planner.next_goal((x, y), elapsed_s)   # 'goal' (target) or 'stop' (reason)
+    planner.failed(decision.target) / planner.arrived(decision.target)
+
+The map is an OctoMap built from the clouds (inserted from their sensor origins, thinned to
+one point per voxel). Each decision projects it over the robot's z band (the same grid the
+NBS phase drives on, ess.planning.lidar_grid), inflates the obstacles by the robot's radius
+(unknown cells are not inflated: a frontier borders them by definition) and takes:
+
+- frontier cells: known-free cells with an unknown 8-neighbour (off the grid counts as
+  unknown), reachable from the robot in the inflated grid, farther than goal_tolerance_m
+  from every dead goal (failed, or reached without progress);
+- clusters: their 8-connected components of at least min_cluster_cells cells;
+- per cluster, the goal: its cell nearest to the cluster's centroid; the reward: the number
+  of distinct unknown cells the cluster borders (the area a look there may reveal); the
+  cost: the Dijkstra path length from the robot + cost_offset_m (a stop and turn per goal);
+- the goal of the best reward / cost (ties: the first cluster in scan order).
+
+It stops when no frontier is left, when the time budget (nbs.time_budget_s) is spent, or
+after max_failures goals failed in a row; every stop says why.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from ess.config import Config
+from ess.maps import OccupancyMap
+from ess.planning.grid2d import FREE, UNKNOWN, Grid2D
+from ess.planning.lidar_grid import free_where_standing, lidar_band_grid
+from ess.pointcloud import downsample
+
+_EIGHT = np.ones((3, 3), bool)  # 8-connectivity for adjacency and for clusters
+
+
+@dataclass
+class Cluster:
+    """One connected run of frontier cells."""
+
+    cells: np.ndarray  # (K, 2) int (x, y) cells
+    reward: int  # distinct unknown cells the cluster borders
+    goal: tuple[int, int]  # its cell nearest to the centroid
+    cost_m: float = np.inf  # path length to the goal + cost offset
+
+    @property
+    def score(self) -> float:
+        return self.reward / self.cost_m if self.cost_m > 0 else np.inf
+
+
+@dataclass
+class FrontierDecision:
+    """What to do next, and why."""
+
+    action: str  # 'goal' (drive to target) or 'stop'
+    reason: str
+    target: tuple[float, float] | None = None
+    reward: int = 0
+    cost_m: float = 0.0
+    frontier_cells: int = 0
+    clusters: list[Cluster] = field(default_factory=list)
+
+
+def frontier_mask(grid: Grid2D) -> np.ndarray:
+    """(height, width) bool: free cells with an unknown 8-neighbour (off the grid = unknown)."""
+    unknown = np.pad(grid.data == UNKNOWN, 1, constant_values=True)
+    near_unknown = ndimage.binary_dilation(unknown, structure=_EIGHT)[1:-1, 1:-1]
+    return (grid.data == FREE) & near_unknown
+
+
+def frontier_clusters(grid: Grid2D, mask: np.ndarray, min_cells: int) -> list[Cluster]:
+    """The 8-connected components of `mask` with at least min_cells cells, in label order
+    (row-major scan of the grid), each with its reward and goal cell (cost not yet known)."""
+    labels, n = ndimage.label(mask, structure=_EIGHT)
+    unknown = np.pad(grid.data == UNKNOWN, 1, constant_values=True)
+    out = []
+    for i, where in enumerate(ndimage.find_objects(labels), start=1):
+        ys, xs = np.nonzero(labels[where] == i)
+        if len(xs) < min_cells:
+            continue
+        xs, ys = xs + where[1].start, ys + where[0].start
+        # Unknown cells bordering the cluster: its cells dilated, in the padded frame.
+        y0, x0 = where[0].start, where[1].start
+        h, w = where[0].stop - y0 + 2, where[1].stop - x0 + 2
+        own = np.zeros((h, w), bool)
+        own[ys - y0 + 1, xs - x0 + 1] = True  # padded frame, offset (y0 - 1, x0 - 1) + 1
+        ring = ndimage.binary_dilation(own, structure=_EIGHT)
+        reward = int((ring & unknown[y0:y0 + h, x0:x0 + w]).sum())
+        cells = np.column_stack([xs, ys])
+        c = cells.mean(axis=0)
+        g = cells[int(np.argmin(((cells - c) ** 2).sum(axis=1)))]
+        out.append(Cluster(cells, reward, (int(g[0]), int(g[1]))))
+    return out
+
+
+def choose(clusters: list[Cluster], distances_cells: np.ndarray, resolution: float,
+           cost_offset_m: float) -> Cluster | None:
+    """Sets each cluster's cost from the Dijkstra distances (cells, inf: unreachable) and
+    returns the one of best reward / cost (None when no goal is reachable)."""
+    best = None
+    for c in clusters:
+        d = distances_cells[c.goal[1], c.goal[0]]
+        c.cost_m = float(d) * resolution + cost_offset_m
+        if np.isfinite(d) and (best is None or c.score > best.score):
+            best = c
+    return best
+
+
+class FrontierPlanner:
+    """The LiDAR map, the dead goals and the frontier rule of one mission (module doc)."""
+
+    def __init__(self, config: Config, resolution: float, floor_z: float):
+        self.config, self.resolution, self.floor_z = config, float(resolution), float(floor_z)
+        self.map = OccupancyMap(self.resolution)
+        self.dead: list[tuple[float, float]] = []  # goals failed or reached without progress
+        self.failures = 0  # goals failed in a row
+        self.clouds = 0
+        self._stale = False
+        self._known_at_goal = 0  # known cells when the current goal was chosen
+
+    # --- what the robot senses -------------------------------------------------------------
+    def add_cloud(self, points, sensor_pose) -> int:
+        """One LiDAR cloud in the map frame from sensor_pose (x, y, z[, yaw]); returns the
+        points inserted (non-finite points are dropped, the rest thinned to one per voxel)."""
+        pose = np.asarray(sensor_pose, np.float64).reshape(-1)
+        if pose.shape not in ((3,), (4,)) or not np.isfinite(pose).all():
+            raise ValueError(f"sensor_pose must be finite (x, y, z[, yaw]), got {pose}")
+        points = downsample(points, self.resolution)
+        if len(points) == 0:
+            return 0
+        self.map.insert_point_cloud_parallel(points, pose[:3], self.config.lidar.max_range_m)
+        self.clouds += 1
+        self._stale = True
+        return len(points)
+
+    def model(self) -> OccupancyMap:
+        """The LiDAR map, its inner nodes brought up to date for reading."""
+        if self._stale:
+            self.map.update_inner()
+            self._stale = False
+        return self.map
+
+    # --- decisions -------------------------------------------------------------------------
+    def grids(self, position) -> tuple[Grid2D, Grid2D, tuple[int, int] | None]:
+        """(projected grid, inflated navigation grid, robot cell or None when off the map)."""
+        grid = lidar_band_grid(self.model(), self.config, self.floor_z)
+        here = grid.world_to_cell(np.asarray(position, np.float64).reshape(1, 2))[0]
+        if not grid.contains(here[None])[0]:
+            return grid, grid.inflate(self.config.robot.inflation_m), None
+        cell = (int(here[0]), int(here[1]))
+        # The robot's own disc is free in both: it stands there.
+        grid = free_where_standing(grid, cell, self.config.robot.inflation_m)
+        return grid, grid.inflate(self.config.robot.inflation_m), cell
+
+    def next_goal(self, position, elapsed_s: float = 0.0) -> FrontierDecision:
+        """The next frontier goal from `position` (x, y), or why to stop."""
+        budget = self.config.nbs.time_budget_s
+        if elapsed_s >= budget:
+            return FrontierDecision("stop", f"time budget of {budget:g} s spent")
+        fr = self.config.frontier
+        if self.failures >= fr.max_failures:
+            return FrontierDecision("stop", f"{self.failures} goals failed in a row")
+        grid, nav, cell = self.grids(position)
+        if cell is None:
+            return FrontierDecision("stop", "the robot is outside its map")
+        mask = frontier_mask(grid) & nav.reachable(cell)
+        if self.dead:
+            centres = grid.cell_to_world(np.argwhere(mask)[:, ::-1].astype(np.int32))
+            near = np.zeros(len(centres), bool)
+            for x, y in self.dead:
+                near |= np.hypot(centres[:, 0] - x, centres[:, 1] - y) <= fr.goal_tolerance_m
+            ys, xs = np.nonzero(mask)
+            mask[ys[near], xs[near]] = False
+        clusters = frontier_clusters(grid, mask, fr.min_cluster_cells)
+        best = choose(clusters, nav.distances(cell), grid.resolution, fr.cost_offset_m)
+        if best is None:
+            return FrontierDecision("stop", "no frontier left", frontier_cells=int(mask.sum()),
+                                    clusters=clusters)
+        self._known_at_goal = int((grid.data != UNKNOWN).sum())
+        x, y = grid.cell_to_world(np.array([best.goal], np.int32))[0]
+        return FrontierDecision("goal", "best reward per cost", (float(x), float(y)),
+                                best.reward, best.cost_m, int(mask.sum()), clusters)
+
+    def failed(self, target) -> None:
+        """The navigation gave the target up: never again near it."""
+        self.failures += 1
+        self.dead.append((float(target[0]), float(target[1])))
+
+    def arrived(self, target, position) -> int:
+        """The robot reached the target (standing at position): returns the cells that became
+        known since the goal was chosen; with fewer than min_progress_cells the goal is dead."""
+        self.failures = 0
+        grid, _, _ = self.grids(position)
+        gained = int((grid.data != UNKNOWN).sum()) - self._known_at_goal
+        if gained < self.config.frontier.min_progress_cells:
+            self.dead.append((float(target[0]), float(target[1])))
+        return gained
