@@ -11,7 +11,14 @@ from ess.config import load_config
 from ess.evaluation.coverage import read_rows
 from ess.evaluation.similarity import compare_points
 from ess.journal import read_journal
-from ess.planning.frontier import Cluster, FrontierPlanner, choose, frontier_clusters, frontier_mask
+from ess.planning.frontier import (
+    Cluster,
+    FrontierPlanner,
+    choose,
+    frontier_clusters,
+    frontier_mask,
+    navigation_grids,
+)
 from ess.planning.grid2d import FREE, OCCUPIED, UNKNOWN, Grid2D
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.simulate import simulate
@@ -222,3 +229,22 @@ def test_cli_bad_planner_is_status_2(room, tmp_path):
                        text=True)
     assert r.returncode == 2 and "frontier.min_cluster_cells" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_frontier_takes_no_prior_nor_operator(room, tmp_path):
+    from ess.errors import InputError
+
+    with pytest.raises(InputError, match="takes no prior"):
+        simulate(room, tmp_path / "m", config(), room, seed=0, progress=False)
+    assert not (tmp_path / "m").exists()  # refused before anything was written
+
+
+def test_a_robot_closer_to_a_wall_than_its_radius_still_finds_its_way():
+    grid = Grid2D(np.zeros((20, 40), np.uint8), 0.1)
+    grid.data[:, 0] = OCCUPIED  # a wall 0.3 m from the robot; it inflates by 0.66 m
+    grid.data[:, 30:] = UNKNOWN
+    raw, nav = navigation_grids(grid, (3, 10), 0.66)
+    assert nav.data[10, 3] == FREE and grid.inflate(0.66).data[10, 3] == OCCUPIED
+    assert raw.data[10, 30] == UNKNOWN and nav.data[10, 30] == UNKNOWN  # not inflated
+    reach = nav.reachable((3, 10))
+    assert (frontier_mask(raw) & reach)[:, 29].sum() >= 10  # the unknown edge is reachable

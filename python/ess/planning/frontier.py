@@ -101,6 +101,14 @@ def frontier_clusters(grid: Grid2D, mask: np.ndarray, min_cells: int) -> list[Cl
     return out
 
 
+def navigation_grids(grid: Grid2D, cell, radius_m: float) -> tuple[Grid2D, Grid2D]:
+    """(grid, grid inflated by radius_m) with the robot's disc at `cell` free in both, also
+    after the inflation: it stands there, and a robot closer to a wall than its radius must
+    still find its way out (as in the NBS phase). Unknown cells are not inflated."""
+    grid = free_where_standing(grid, cell, radius_m)
+    return grid, free_where_standing(grid.inflate(radius_m), cell, radius_m)
+
+
 def choose(clusters: list[Cluster], distances_cells: np.ndarray, resolution: float,
            cost_offset_m: float) -> Cluster | None:
     """Sets each cluster's cost from the Dijkstra distances (cells, inf: unreachable) and
@@ -156,9 +164,7 @@ class FrontierPlanner:
         if not grid.contains(here[None])[0]:
             return grid, grid.inflate(self.config.robot.inflation_m), None
         cell = (int(here[0]), int(here[1]))
-        # The robot's own disc is free in both: it stands there.
-        grid = free_where_standing(grid, cell, self.config.robot.inflation_m)
-        return grid, grid.inflate(self.config.robot.inflation_m), cell
+        return (*navigation_grids(grid, cell, self.config.robot.inflation_m), cell)
 
     def next_goal(self, position, elapsed_s: float = 0.0) -> FrontierDecision:
         """The next frontier goal from `position` (x, y), or why to stop."""

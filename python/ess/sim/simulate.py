@@ -26,9 +26,15 @@ def simulate(truth: Path, out: Path, config: Config, prior: Path | None, seed: i
     if out.exists() and any(out.iterdir()):
         raise InputError("mission folder exists and is not empty (choose a new one)", path=out)
     events = load_joy_script(joy_script) if joy_script is not None else None
-    world = GroundTruth.load(truth)
     if config.mission.planner == "frontier":
-        return run_frontier_mission(world, out, config, seed, progress)
+        given = [name for name, v in (("prior", prior), ("joy script", joy_script),
+                                      ("blockers", blockers)) if v]
+        if given:
+            raise InputError(f"the frontier baseline takes no {' and no '.join(given)} "
+                             "(it explores from nothing, without an operator)",
+                             field="mission.planner")
+        return run_frontier_mission(GroundTruth.load(truth), out, config, seed, progress)
+    world = GroundTruth.load(truth)
     pk = []
     if use_pk:
         result = run_plan(prior or truth, out / "plan", config, start=world.start_xy,
