@@ -241,6 +241,18 @@ class EvaluationConfig:
 
 
 @dataclass(frozen=True)
+class FrontierConfig:
+    """The §4.1 frontier-exploration baseline (config/frontier.yaml has the reasons)."""
+
+    min_cluster_cells: int = _rule(ge=1)  # smaller frontier clusters are noise, not goals
+    cost_offset_m: float = _rule(ge=0)  # added to every path length: a goal's fixed cost
+    goal_tolerance_m: float = _rule(ge=0)  # frontier cells this near a dead goal are skipped
+    min_progress_cells: int = _rule(ge=0)  # a goal reached with fewer new known cells: dead
+    max_failures: int = _rule(ge=1)  # goals failed in a row before the mission stops
+    gathered_voxel_m: float = _rule(gt=0)  # gathered.ply: one point per voxel of this edge
+
+
+@dataclass(frozen=True)
 class Config:
     planner: PlannerConfig
     robot: RobotConfig
@@ -252,12 +264,13 @@ class Config:
     ros: RosConfig
     mission: MissionConfig
     evaluation: EvaluationConfig
+    frontier: FrontierConfig
 
 
 SECTIONS = {"planner": PlannerConfig, "robot": RobotConfig, "nbs": NbsConfig, "tls": ScannerConfig,
             "lidar": ScannerConfig, "control": ControlConfig, "teleop": TeleopConfig,
             "ros": RosConfig, "mission": MissionConfig,
-            "evaluation": EvaluationConfig}
+            "evaluation": EvaluationConfig, "frontier": FrontierConfig}
 _ORDERED = {ScannerConfig: [("min_range_m", "max_range_m"), ("v_min_deg", "v_max_deg")]}
 _LIMITS = {"gt": (operator.gt, ">"), "ge": (operator.ge, ">="), "le": (operator.le, "<=")}
 _CLI = "command line"
@@ -411,7 +424,7 @@ def load_config(path: str | Path | None = None, overrides: Mapping | None = None
         raise InputError("expected a mapping with 'presets', 'tls', 'lidar'", path=scanners_path)
     layers = _Layers(scanners["presets"], scanners_path)
     for section in ("planner", "robot", "nbs", "control", "teleop", "ros", "mission",
-                    "evaluation"):
+                    "evaluation", "frontier"):
         layers.section(section, _read_yaml(config_path(f"{section}.yaml")),
                        config_path(f"{section}.yaml"))
     for section in ("tls", "lidar"):

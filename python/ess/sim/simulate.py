@@ -7,6 +7,7 @@ from pathlib import Path
 from ess.config import Config
 from ess.errors import InputError
 from ess.planning.run_plan import run_plan
+from ess.sim.frontier_mission import run_frontier_mission
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.mission import run_mission
 from ess.sim.operator_script import load_joy_script
@@ -18,12 +19,21 @@ def simulate(truth: Path, out: Path, config: Config, prior: Path | None, seed: i
              blockers: list[Blocker] = ()) -> str:
     """PK plan (config.planner.sps SPs) on the prior into out/plan unless not use_pk, then
     a mission of at most config.nbs.max_sps scans in the truth; returns why it stopped.
+    mission.planner 'frontier': the §4.1 baseline instead (no plan, no prior, no scans).
     joy_script: timed game-pad events (ess.sim.operator_script); blockers: obstacles the
     navigation does not see."""
     out = Path(out)
     if out.exists() and any(out.iterdir()):
         raise InputError("mission folder exists and is not empty (choose a new one)", path=out)
     events = load_joy_script(joy_script) if joy_script is not None else None
+    if config.mission.planner == "frontier":
+        given = [name for name, v in (("prior", prior), ("joy script", joy_script),
+                                      ("blockers", blockers)) if v]
+        if given:
+            raise InputError(f"the frontier baseline takes no {' and no '.join(given)} "
+                             "(it explores from nothing, without an operator)",
+                             field="mission.planner")
+        return run_frontier_mission(GroundTruth.load(truth), out, config, seed, progress)
     world = GroundTruth.load(truth)
     pk = []
     if use_pk:
