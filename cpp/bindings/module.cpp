@@ -10,6 +10,8 @@ void define_voxelize(py::module_& m);
 void define_visibility(py::module_& m);
 void define_nbs(py::module_& m);
 void define_surface_rays(py::module_& m);
+void define_nearest(py::module_& m);
+void define_registration(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "ESS C++ core (OctoMap, PCL, Eigen)";
@@ -23,4 +25,6 @@ PYBIND11_MODULE(_core, m) {
   define_visibility(m);
   define_nbs(m);
   define_surface_rays(m);
+  define_nearest(m);
+  define_registration(m);
 }

@@ -1,0 +1,25 @@
+#pragma once
+// Nearest-neighbour distances from query points to a cloud (the density metric, §3.6.2).
+#include <vector>
+
+#include "ess/types.hpp"
+
+namespace ess {
+
+// out[i] = Euclidean distance from queries[i] to the nearest finite point of `cloud`, by a
+// PCL KdTreeFLANN (exact search) built once over the cloud; the queries run in parallel on
+// `threads` threads (<= 0: all). `out` holds queries.rows() floats.
+//
+// An empty cloud (or one without finite points) gives +inf for every query; a non-finite
+// query gives NaN. Non-finite cloud points are skipped.
+//
+// Memory: the tree holds the finite cloud points three times over (the PCL cloud, FLANN's
+// copy and its reordered copy, ~40 B per point: ~1.2 GB for 30 M points); the queries are
+// read in place.
+void nearestDistances(const PointsFRef& queries, const PointsFRef& cloud, float* out,
+                      int threads = 0);
+
+std::vector<float> nearestDistances(const PointsFRef& queries, const PointsFRef& cloud,
+                                    int threads = 0);
+
+}  // namespace ess

@@ -1,0 +1,76 @@
+// Nearest-neighbour distances: one exact PCL k-d tree over the cloud, queries in parallel.
+#include "ess/nearest.hpp"
+
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include <cmath>
+#include <limits>
+
+#include "ess/parallel.hpp"
+
+namespace ess {
+namespace {
+
+bool finite(const float* p) {
+  return std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
+}
+
+// The finite points only, so that the tree needs no index mapping.
+pcl::PointCloud<pcl::PointXYZ>::Ptr finiteCloud(const PointsFRef& cloud) {
+  auto out = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  const Eigen::Index m = cloud.rows();
+  size_t count = 0;
+  for (Eigen::Index j = 0; j < m; ++j) count += finite(cloud.row(j).data());
+  out->points.reserve(count);
+  for (Eigen::Index j = 0; j < m; ++j) {
+    const float* p = cloud.row(j).data();
+    if (finite(p)) out->points.emplace_back(p[0], p[1], p[2]);
+  }
+  out->width = uint32_t(out->points.size());
+  out->height = 1;
+  out->is_dense = true;
+  return out;
+}
+
+}  // namespace
+
+void nearestDistances(const PointsFRef& queries, const PointsFRef& cloud, float* out,
+                      int threads) {
+  const Eigen::Index n = queries.rows();
+  const float kNaN = std::numeric_limits<float>::quiet_NaN();
+  const auto points = finiteCloud(cloud);
+  if (points->empty()) {
+    for (Eigen::Index i = 0; i < n; ++i)
+      out[i] = finite(queries.row(i).data()) ? std::numeric_limits<float>::infinity() : kNaN;
+    return;
+  }
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);  // k = 1: nothing to sort
+  tree.setInputCloud(points);
+  // nearestKSearch is const and keeps no state: one tree serves every thread.
+#pragma omp parallel num_threads(threadCount(threads))
+  {
+    pcl::Indices index(1);
+    std::vector<float> sq(1);
+#pragma omp for schedule(dynamic, 4096)
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const float* q = queries.row(i).data();
+      if (!finite(q)) {
+        out[i] = kNaN;
+        continue;
+      }
+      tree.nearestKSearch(pcl::PointXYZ(q[0], q[1], q[2]), 1, index, sq);
+      out[i] = std::sqrt(sq[0]);
+    }
+  }
+}
+
+std::vector<float> nearestDistances(const PointsFRef& queries, const PointsFRef& cloud,
+                                    int threads) {
+  std::vector<float> out(size_t(queries.rows()));
+  nearestDistances(queries, cloud, out.data(), threads);
+  return out;
+}
+
+}  // namespace ess
