@@ -9,9 +9,12 @@
 #include <limits>
 
 #include "ess/parallel.hpp"
+#include "ess/xy_buckets.hpp"
 
 namespace ess {
 namespace {
+
+constexpr double kQueryCellM = 1.0;  // ~the tree's branches one cache holds at scan densities
 
 bool finite(const float* p) {
   return std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
@@ -48,21 +51,26 @@ void nearestDistances(const PointsFRef& queries, const PointsFRef& cloud, float*
   }
   pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);  // k = 1: nothing to sort
   tree.setInputCloud(points);
+  // Queries cell by cell of an x-y grid: neighbouring queries walk the same branches of the
+  // tree, which is several times faster than the callers' order on clouds beyond the cache.
+  // Non-finite queries are in no cell and keep their NaN.
+  const XYBuckets order(queries, kQueryCellM, threads);
+  const std::vector<uint32_t>& index = order.index();
+  const int nt = threadCount(threads);
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Eigen::Index i = 0; i < n; ++i) out[i] = kNaN;
   // nearestKSearch is const and keeps no state: one tree serves every thread.
-#pragma omp parallel num_threads(threadCount(threads))
+#pragma omp parallel num_threads(nt)
   {
-    pcl::Indices index(1);
+    pcl::Indices nearest(1);
     std::vector<float> sq(1);
-#pragma omp for schedule(dynamic, 4096)
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const float* q = queries.row(i).data();
-      if (!finite(q)) {
-        out[i] = kNaN;
-        continue;
+#pragma omp for schedule(dynamic, 8)
+    for (int64_t c = 0; c < order.cellCount(); ++c)
+      for (int64_t s = order.start(c); s < order.start(c + 1); ++s) {
+        const float* q = queries.row(index[s]).data();
+        tree.nearestKSearch(pcl::PointXYZ(q[0], q[1], q[2]), 1, nearest, sq);
+        out[index[s]] = std::sqrt(sq[0]);
       }
-      tree.nearestKSearch(pcl::PointXYZ(q[0], q[1], q[2]), 1, index, sq);
-      out[i] = std::sqrt(sq[0]);
-    }
   }
 }
 

@@ -14,119 +14,17 @@
 #include <string>
 
 #include "ess/parallel.hpp"
+#include "ess/xy_buckets.hpp"
 
 namespace ess {
 namespace {
 
 using Cloud = pcl::PointCloud<pcl::PointXYZ>;
-constexpr double kCellM = 1.0;              // bucket size: a crop of a ~1 m object visits ~9
-constexpr int64_t kMaxCells = int64_t(1) << 22;  // coarser cells beyond (a 2 km square hall)
+constexpr double kCellM = 1.0;  // bucket size: the crop of a ~1 m object visits ~9 cells
 
 bool finite(const float* p) {
   return std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
 }
-
-// The finite target points bucketed by x-y cell (CSR); inside a cell, in increasing index,
-// whatever the thread count, so crops and their thinning are reproducible.
-class XYBuckets {
- public:
-  XYBuckets(const PointsFRef& target, int threads) : target_(target) {
-    const int64_t m = target.rows();
-    if (m >= int64_t(std::numeric_limits<uint32_t>::max()))
-      throw std::invalid_argument("align_objects: at most 2^32 - 2 target points");
-    const int nt = threadCount(threads);
-    const double kInf = std::numeric_limits<double>::infinity();
-    double lo[2] = {kInf, kInf}, hi[2] = {-kInf, -kInf};
-#pragma omp parallel num_threads(nt)
-    {
-      double tlo[2] = {lo[0], lo[1]}, thi[2] = {hi[0], hi[1]};
-#pragma omp for schedule(static) nowait
-      for (int64_t j = 0; j < m; ++j) {
-        const float* p = target.row(j).data();
-        if (!finite(p)) continue;
-        for (int a = 0; a < 2; ++a) tlo[a] = std::min(tlo[a], double(p[a]));
-        for (int a = 0; a < 2; ++a) thi[a] = std::max(thi[a], double(p[a]));
-      }
-#pragma omp critical
-      for (int a = 0; a < 2; ++a) lo[a] = std::min(lo[a], tlo[a]), hi[a] = std::max(hi[a], thi[a]);
-    }
-    if (!(lo[0] <= hi[0])) return;  // no finite point: no cells
-    x0_ = lo[0], y0_ = lo[1];
-    cell_ = kCellM;
-    while (cells(hi[0] - lo[0]) * cells(hi[1] - lo[1]) > kMaxCells) cell_ *= 2;
-    nx_ = cells(hi[0] - lo[0]), ny_ = cells(hi[1] - lo[1]);
-    const int64_t nc = nx_ * ny_;
-    // Two passes over the same static chunks: count per chunk and cell, then fill in order.
-    std::vector<std::vector<int64_t>> counts(nt, std::vector<int64_t>(nc, 0));
-    auto chunk = [&](int t) { return std::make_pair(m * t / nt, m * (t + 1) / nt); };
-#pragma omp parallel for num_threads(nt) schedule(static, 1)
-    for (int t = 0; t < nt; ++t) {
-      const auto [b, e] = chunk(t);
-      for (int64_t j = b; j < e; ++j) {
-        const float* p = target.row(j).data();
-        if (finite(p)) ++counts[t][cellOf(p)];
-      }
-    }
-    start_.assign(nc + 1, 0);
-    int64_t next = 0;
-    for (int64_t c = 0; c < nc; ++c) {
-      start_[c] = next;
-      for (int t = 0; t < nt; ++t) {  // counts become each chunk's first slot in the cell
-        const int64_t n = counts[t][c];
-        counts[t][c] = next;
-        next += n;
-      }
-    }
-    start_[nc] = next;
-    index_.resize(next);
-#pragma omp parallel for num_threads(nt) schedule(static, 1)
-    for (int t = 0; t < nt; ++t) {
-      const auto [b, e] = chunk(t);
-      for (int64_t j = b; j < e; ++j) {
-        const float* p = target.row(j).data();
-        if (finite(p)) index_[counts[t][cellOf(p)]++] = uint32_t(j);
-      }
-    }
-  }
-
-  // Indices of the finite target points inside the closed box [lo, hi].
-  std::vector<uint32_t> crop(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) const {
-    std::vector<uint32_t> out;
-    if (nx_ == 0) return out;
-    const int64_t ix0 = clampCell((lo.x() - x0_) / cell_, nx_);
-    const int64_t ix1 = clampCell((hi.x() - x0_) / cell_, nx_);
-    const int64_t iy0 = clampCell((lo.y() - y0_) / cell_, ny_);
-    const int64_t iy1 = clampCell((hi.y() - y0_) / cell_, ny_);
-    for (int64_t iy = iy0; iy <= iy1; ++iy)
-      for (int64_t ix = ix0; ix <= ix1; ++ix) {
-        const int64_t c = iy * nx_ + ix;
-        for (int64_t s = start_[c]; s < start_[c + 1]; ++s) {
-          const float* p = target_.row(index_[s]).data();
-          if (p[0] >= lo.x() && p[0] <= hi.x() && p[1] >= lo.y() && p[1] <= hi.y() &&
-              p[2] >= lo.z() && p[2] <= hi.z())
-            out.push_back(index_[s]);
-        }
-      }
-    return out;
-  }
-
- private:
-  int64_t cells(double extent) const { return int64_t(std::floor(extent / cell_)) + 1; }
-  static int64_t clampCell(double u, int64_t n) {
-    return std::clamp<int64_t>(int64_t(std::floor(std::clamp(u, -1.0, double(n)))), 0, n - 1);
-  }
-  int64_t cellOf(const float* p) const {
-    const int64_t ix = std::min<int64_t>(int64_t((p[0] - x0_) / cell_), nx_ - 1);
-    const int64_t iy = std::min<int64_t>(int64_t((p[1] - y0_) / cell_), ny_ - 1);
-    return iy * nx_ + ix;
-  }
-
-  const PointsFRef& target_;
-  double x0_ = 0, y0_ = 0, cell_ = kCellM;
-  int64_t nx_ = 0, ny_ = 0;
-  std::vector<int64_t> start_;
-  std::vector<uint32_t> index_;
-};
 
 void check(const PointsFRef& source, const std::vector<int64_t>& offsets,
            const PointsRef& origins, const AlignParams& p) {
@@ -229,7 +127,7 @@ AlignResult alignObjects(const PointsFRef& source, const std::vector<int64_t>& o
   // std::vector<bool> packs bits: threads must not write neighbouring objects' flags into it.
   std::vector<char> converged(k, 0);
   if (k == 0) return r;
-  const XYBuckets buckets(target, params.threads);
+  const XYBuckets buckets(target, kCellM, params.threads);
 #pragma omp parallel for num_threads(threadCount(params.threads)) schedule(dynamic, 1)
   for (int64_t i = 0; i < k; ++i) {
     const int64_t b = offsets[i], e = offsets[i + 1];

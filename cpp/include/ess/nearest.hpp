@@ -15,7 +15,7 @@ namespace ess {
 //
 // Memory: the tree holds the finite cloud points three times over (the PCL cloud, FLANN's
 // copy and its reordered copy, ~40 B per point: ~1.2 GB for 30 M points); the queries are
-// read in place.
+// read in place, in the order of an x-y bucketing of them (4 B per query).
 void nearestDistances(const PointsFRef& queries, const PointsFRef& cloud, float* out,
                       int threads = 0);
 
