@@ -18,7 +18,7 @@ void define_registration(py::module_& m) {
          const ess::PointsRef& origins, const ess::PointsFRef& target, double crop_margin_m,
          const std::vector<double>& schedule_m, int max_iterations,
          double transformation_epsilon, int64_t min_target_points, int64_t max_target_points,
-         int threads) {
+         int64_t max_source_points, int threads) {
         ess::AlignParams p;
         p.crop_margin_m = crop_margin_m;
         p.correspondence_schedule_m = schedule_m;
@@ -26,6 +26,7 @@ void define_registration(py::module_& m) {
         p.transformation_epsilon = transformation_epsilon;
         p.min_target_points = min_target_points;
         p.max_target_points = max_target_points;
+        p.max_source_points = max_source_points;
         p.threads = threads;
         ess::AlignResult r;
         {
@@ -58,15 +59,17 @@ void define_registration(py::module_& m) {
       py::arg("max_iterations") = defaults.max_iterations,
       py::arg("transformation_epsilon") = defaults.transformation_epsilon,
       py::arg("min_target_points") = defaults.min_target_points,
-      py::arg("max_target_points") = defaults.max_target_points, py::arg("threads") = 0,
+      py::arg("max_target_points") = defaults.max_target_points,
+      py::arg("max_source_points") = defaults.max_source_points, py::arg("threads") = 0,
       "Per-object ICP (PCL IterativeClosestPoint) of reference points into a gathered cloud.\n"
       "source (N,3) float32: all objects' points, grouped; offsets (K+1) int64: object k owns\n"
       "source[offsets[k]:offsets[k+1]]; origins (K,3) float64: each object's pivot; target\n"
       "(M,3) float32 (M < 2^32 - 1; non-finite points ignored). source and target must be\n"
       "C-contiguous float32 (read in place). Each object's crop is the box of its points grown\n"
       "by crop_margin_m; ICP runs one stage per correspondence distance in schedule_m (coarse\n"
-      "to fine, max_iterations each). A crop with more than max_target_points is thinned by a\n"
-      "random sample seeded with the object's index (reproducible); one with fewer than\n"
+      "to fine, max_iterations each). A crop with more than max_target_points (an object with\n"
+      "more than max_source_points) is thinned by a random sample seeded with the object's\n"
+      "index (reproducible on any thread count); a crop with fewer than\n"
       "min_target_points, or an empty source, is not aligned.\n"
       "Returns dict: transforms (K,4,4) float64 about each origin o (p -> R (p - o) + o + t;\n"
       "identity when not aligned), fitness (K,) mean squared distance within the last stage's\n"

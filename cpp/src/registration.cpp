@@ -55,6 +55,24 @@ void check(const PointsFRef& source, const std::vector<int64_t>& offsets,
   if (p.min_target_points < 0) fail("min_target_points must be >= 0");
   if (p.max_target_points < std::max<int64_t>(p.min_target_points, 1))
     fail("max_target_points must be >= max(min_target_points, 1)");
+  if (p.max_source_points < 1) fail("max_source_points must be >= 1");
+}
+
+// Mixed into the object's seed so that its source sample is not drawn like its crop's.
+constexpr uint64_t kSourceSeed = 0x9e3779b97f4a7c15ULL;
+
+// Keeps a uniform random sample of `keep` entries (partial Fisher-Yates with `seed`: the same
+// sample on every run and thread count), back in increasing order for memory locality.
+template <class Index>
+void thin(std::vector<Index>& idx, int64_t keep, uint64_t seed) {
+  if (int64_t(idx.size()) <= keep) return;
+  std::mt19937_64 rng{seed};
+  for (int64_t i = 0; i < keep; ++i) {
+    std::uniform_int_distribution<int64_t> pick(i, int64_t(idx.size()) - 1);
+    std::swap(idx[i], idx[pick(rng)]);
+  }
+  idx.resize(keep);
+  std::sort(idx.begin(), idx.end());
 }
 
 struct Fit {
@@ -66,21 +84,15 @@ struct Fit {
 // Object k (source rows b..e-1, origin o) aligned to the crop `idx`, which is thinned in place.
 Fit alignOne(int64_t k, const PointsFRef& source, int64_t b, int64_t e, const Eigen::Vector3d& o,
              const PointsFRef& target, std::vector<uint32_t>& idx, const AlignParams& p) {
-  if (int64_t(idx.size()) > p.max_target_points) {
-    // Partial Fisher-Yates with the object's own seed: a uniform sample, reproducible.
-    std::mt19937_64 rng{uint64_t(k)};
-    for (int64_t i = 0; i < p.max_target_points; ++i) {
-      std::uniform_int_distribution<int64_t> pick(i, int64_t(idx.size()) - 1);
-      std::swap(idx[i], idx[pick(rng)]);
-    }
-    idx.resize(p.max_target_points);
-    std::sort(idx.begin(), idx.end());  // back in memory order, for the tree build
-  }
+  thin(idx, p.max_target_points, uint64_t(k));
+  std::vector<int64_t> rows(e - b);
+  for (int64_t j = b; j < e; ++j) rows[j - b] = j;
+  thin(rows, p.max_source_points, uint64_t(k) ^ kSourceSeed);
   // Centred on the origin, so that ICP's rotation is about the object's pivot.
   auto src = pcl::make_shared<Cloud>();
   auto tgt = pcl::make_shared<Cloud>();
-  src->points.reserve(e - b);
-  for (int64_t j = b; j < e; ++j) {
+  src->points.reserve(rows.size());
+  for (int64_t j : rows) {
     const float* q = source.row(j).data();
     src->points.emplace_back(float(q[0] - o.x()), float(q[1] - o.y()), float(q[2] - o.z()));
   }

@@ -24,7 +24,8 @@ int64_t clampCell(double u, int64_t n) {
 
 }  // namespace
 
-XYBuckets::XYBuckets(const PointsFRef& points, double cell_m, int threads) : points_(points) {
+XYBuckets::XYBuckets(const PointsFRef& points, double cell_m, int threads)
+    : data_(points.data()), stride_(points.outerStride()) {
   const int64_t m = points.rows();
   if (m >= int64_t(std::numeric_limits<uint32_t>::max()))
     throw std::invalid_argument("at most 2^32 - 2 points can be bucketed");
@@ -94,7 +95,7 @@ std::vector<uint32_t> XYBuckets::crop(const Eigen::Vector3d& lo, const Eigen::Ve
     for (int64_t ix = ix0; ix <= ix1; ++ix) {
       const int64_t c = iy * nx_ + ix;
       for (int64_t s = start_[c]; s < start_[c + 1]; ++s) {
-        const float* p = points_.row(index_[s]).data();
+        const float* p = row(index_[s]);
         if (p[0] >= lo.x() && p[0] <= hi.x() && p[1] >= lo.y() && p[1] <= hi.y() &&
             p[2] >= lo.z() && p[2] <= hi.z())
           out.push_back(index_[s]);

@@ -57,7 +57,9 @@ std::vector<Vec3> moved(const std::vector<Vec3>& pts, const Vec3& o, const Vec3&
   return out;
 }
 
-void append(std::vector<Vec3>& a, const std::vector<Vec3>& b) { a.insert(a.end(), b.begin(), b.end()); }
+void append(std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+}
 
 double yawOf(const Eigen::Matrix4d& m) { return std::atan2(m(1, 0), m(0, 0)); }
 
@@ -91,7 +93,8 @@ TEST(AlignObjects, RecoversAShiftAndAYaw) {
 
 TEST(AlignObjects, NeighboursInTheCropDoNotDragAnObject) {
   // Object 0 moved; object 1, 0.4 m beside it (inside object 0's crop), where it belongs.
-  const Vec3 lo1 = kLo + Vec3(1.6, 0, 0), hi1 = kHi + Vec3(1.6, 0, 0), pivot1 = kPivot + Vec3(1.6, 0, 0);
+  const Vec3 beside(1.6, 0, 0);
+  const Vec3 lo1 = kLo + beside, hi1 = kHi + beside, pivot1 = kPivot + beside;
   std::vector<Vec3> ref = boxSurface(kLo, kHi, 1e4, 1);
   const int64_t n0 = int64_t(ref.size());
   append(ref, boxSurface(lo1, hi1, 1e4, 3));
@@ -174,18 +177,19 @@ TEST(AlignObjects, CropCountsTheFiniteTargetPointsInTheGrownBox) {
   EXPECT_EQ(r.target_points[0], want);
 }
 
-TEST(AlignObjects, ThinnedCropsAreReproducibleAndStillFit) {
+TEST(AlignObjects, ThinnedCropsAndSourcesAreReproducibleAndStillFit) {
   const std::vector<Vec3> ref = boxSurface(kLo, kHi, 1e4, 1);
   const Vec3 t(0.1, 0.05, 0.0);
-  std::vector<Vec3> seen = moved(boxSurface(kLo, kHi, 4e4, 2), kPivot, t, 0.0);
-  append(seen, floorPatch(Vec3(0, 0, 0), Vec3(6, 4, 0), 0.01));
+  std::vector<Vec3> seen = moved(boxSurface(kLo, kHi, 2e4, 2), kPivot, t, 0.0);
+  append(seen, floorPatch(Vec3(0, 0, 0), Vec3(6, 4, 0), 0.02));
   ess::Points origins(2, 3);
   origins << kPivot.transpose(), kPivot.transpose();
   const int64_t n = int64_t(ref.size());
   ess::PointsF twice(2 * n, 3);
   twice << toCloud(ref), toCloud(ref);
   ess::AlignParams p;
-  p.max_target_points = 20000;
+  p.max_target_points = 8000;
+  p.max_source_points = 3000;  // of ~18 000
   p.threads = 1;
   const ess::AlignResult one = ess::alignObjects(twice, {0, n, 2 * n}, origins, toCloud(seen), p);
   p.threads = 2;
@@ -217,6 +221,9 @@ TEST(AlignObjects, MalformedInputThrows) {
   EXPECT_THROW(ess::alignObjects(src, {0, n}, origins, src, p), std::invalid_argument);
   p = ok;
   p.correspondence_schedule_m = {0.5, -0.1};
+  EXPECT_THROW(ess::alignObjects(src, {0, n}, origins, src, p), std::invalid_argument);
+  p = ok;
+  p.max_source_points = 0;
   EXPECT_THROW(ess::alignObjects(src, {0, n}, origins, src, p), std::invalid_argument);
   p = ok;
   p.max_target_points = 10;

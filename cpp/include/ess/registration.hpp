@@ -24,6 +24,10 @@ struct AlignParams {
   // fixed seed per object (the object's index), so that results are reproducible and do not
   // depend on the thread count.
   int64_t max_target_points = 200000;
+  // Objects with more source points are thinned the same way (another seed per object): ICP's
+  // cost grows with the source, while 20 000 points pin a cabinet-sized object to well under a
+  // millimetre. The fitness is over the kept points.
+  int64_t max_source_points = 20000;
   int threads = 0;  // <= 0: all
 };
 

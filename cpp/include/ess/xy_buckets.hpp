@@ -11,7 +11,7 @@ namespace ess {
 
 class XYBuckets {
  public:
-  // Buckets the finite points of `points` (which must outlive this) into cells of `cell_m`
+  // Buckets the finite points of `points` (whose memory must outlive this) into cells of `cell_m`
   // (doubled until the grid has at most 2^22 cells), on `threads` threads (<= 0: all). Inside
   // a cell the indices increase, whatever the thread count. Memory: 4 B per point.
   // Throws std::invalid_argument for 2^32 - 1 points or more.
@@ -29,7 +29,10 @@ class XYBuckets {
   int64_t cells(double extent) const;
   int64_t cellOf(const float* p) const;
 
-  const PointsFRef& points_;
+  const float* row(int64_t j) const { return data_ + j * stride_; }
+
+  const float* data_;  // the points' rows, `stride_` floats apart (not a Ref: no temporary)
+  Eigen::Index stride_;
   double x0_ = 0, y0_ = 0, cell_ = 1;
   int64_t nx_ = 0, ny_ = 0;
   std::vector<int64_t> start_;

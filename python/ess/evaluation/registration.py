@@ -50,7 +50,8 @@ class Alignment:
 def align_objects(source, offsets, origins, target, *, crop_margin_m: float = 0.5,
                   schedule_m: Sequence[float] = (0.5, 0.1, 0.03), max_iterations: int = 50,
                   transformation_epsilon: float = 1e-8, min_target_points: int = 50,
-                  max_target_points: int = 200_000, threads: int = 0) -> Alignment:
+                  max_target_points: int = 200_000, max_source_points: int = 20_000,
+                  threads: int = 0) -> Alignment:
     """Aligns each object's reference points into the gathered cloud with PCL's ICP.
 
     source (N,3): all objects' reference points at their digital-twin poses, grouped by object;
@@ -62,9 +63,10 @@ def align_objects(source, offsets, origins, target, *, crop_margin_m: float = 0.
     Each object's crop is the axis-aligned box of its points grown by crop_margin_m. ICP runs
     one stage per correspondence distance of schedule_m, coarse to fine, each from the last
     stage's transform (up to max_iterations each). A crop with more than max_target_points
-    points is thinned by a random sample seeded by the object's index (reproducible, and the
-    same on any thread count); an object with an empty source or fewer than min_target_points
-    crop points is not aligned: identity transform, NaN fitness, converged False.
+    points, and an object with more than max_source_points, is thinned by a random sample
+    seeded by the object's index (reproducible, and the same on any thread count). An object
+    with an empty source or fewer than min_target_points crop points is not aligned: identity
+    transform, NaN fitness, converged False.
     """
     source = as_cloud(source, "source")
     target = as_cloud(target, "target")
@@ -85,7 +87,8 @@ def align_objects(source, offsets, origins, target, *, crop_margin_m: float = 0.
                               max_iterations=int(max_iterations),
                               transformation_epsilon=float(transformation_epsilon),
                               min_target_points=int(min_target_points),
-                              max_target_points=int(max_target_points), threads=int(threads))
+                              max_target_points=int(max_target_points),
+                              max_source_points=int(max_source_points), threads=int(threads))
     return Alignment(**out)
 
 
