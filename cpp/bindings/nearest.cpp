@@ -24,5 +24,6 @@ void define_nearest(py::module_& m) {
       "point of cloud (M,3) float32, by an exact PCL k-d tree (KdTreeFLANN) built once over the\n"
       "cloud; queries run on `threads` threads (0: all). Both arrays must be C-contiguous\n"
       "float32 (they are read in place, never copied). An empty cloud gives +inf, a non-finite\n"
-      "query NaN; non-finite cloud points are skipped. The tree needs ~40 B per cloud point.");
+      "query NaN; non-finite cloud points are skipped. The tree needs ~40 B per cloud point,\n"
+      "the query order 4 B per query; at most 2^32 - 2 queries (else ValueError).");
 }

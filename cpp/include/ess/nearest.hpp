@@ -11,7 +11,8 @@ namespace ess {
 // `threads` threads (<= 0: all). `out` holds queries.rows() floats.
 //
 // An empty cloud (or one without finite points) gives +inf for every query; a non-finite
-// query gives NaN. Non-finite cloud points are skipped.
+// query gives NaN. Non-finite cloud points are skipped. Throws std::invalid_argument for
+// 2^32 - 1 queries or more (their order is kept in 32-bit indices).
 //
 // Memory: the tree holds the finite cloud points three times over (the PCL cloud, FLANN's
 // copy and its reordered copy, ~40 B per point: ~1.2 GB for 30 M points); the queries are

@@ -26,8 +26,9 @@ def nearest_distances(queries, cloud, threads: int = 0) -> np.ndarray:
     """(N,) float32: the distance from each query (N,3) to its nearest point of cloud (M,3).
 
     Exact search in a PCL k-d tree built once over the cloud (~40 B per cloud point); the
-    queries run on `threads` threads (0: all). Non-finite cloud points are skipped; an empty
-    cloud gives +inf, a non-finite query NaN. Both are used as float32.
+    queries (at most 2^32 - 2) run on `threads` threads (0: all) in a spatial order.
+    Non-finite cloud points are skipped; an empty cloud gives +inf, a non-finite query NaN.
+    Both are used as float32.
     """
     return _core.nearest_distances(as_cloud(queries, "queries"), as_cloud(cloud, "cloud"),
                                    int(threads))
