@@ -19,8 +19,9 @@ source_voxel_m: 0.01     # the object's reference points thinned to one per 1 cm
                          #   at 1 point/cm² a manipulator has ~10^5 points, and 1 cm keeps the
                          #   shape far finer than the 2 mm errors we resolve need
 max_target_points: 200000  # a crop with more gathered points is thinned (seeded) for ICP speed
-min_points: 200          # an object needs this many of its aligned surface points with a gathered
-                         #   point within inlier_m, else it is "not evaluable" (never an error)
+min_points: 50           # an object needs this many of its aligned surface points with a gathered
+                         #   point within inlier_m, else it is "not evaluable" (never an error);
+                         #   at the demo's 400 points/m² that is 0.125 m² of matched surface
 inlier_m: 0.02           # ... "within" means this close after alignment (5 × the TLS noise)
 min_observed: 0.05       # ... and at least this share of its thinned surface: a machine seen on
                          #   one narrow strip cannot fix its 6D pose
