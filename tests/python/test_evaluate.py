@@ -93,7 +93,10 @@ def test_density_similarity_and_after_k(evaluated):
             <= last["similarity_gathered"]["S_M"] + 1e-9)
     assert first["density"]["all"]["p50"] >= last["density"]["all"]["p50"]
     assert {"static", "dynamic", "gathered"} <= set(result["similarity"])
-    assert result["similarity"]["static"]["S"] > 0
+    last_row = result["similarity"]["per_scan"][-1]  # the mission's own score, recomputed
+    assert result["similarity"]["static"]["S"] == pytest.approx(last_row["S_static"], abs=1e-9)
+    assert last["similarity_gathered"]["S_M"] == pytest.approx(last_row["SM_tls"], abs=1e-9)
+    assert result["similarity"]["dynamic"]["S_M"] > 0.2
     for name in ("evaluation.json", "density.png", "pose_errors.png", "pose_scatter.png",
                  "after.png", "localisation.png"):
         assert (out / name).stat().st_size > 0, name

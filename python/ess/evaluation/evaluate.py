@@ -41,11 +41,16 @@ from ess.world.truth import load_truth
 log = logging.getLogger(__name__)
 
 
-def _world(path: Path, what: str) -> tuple[WorldObjects, np.ndarray, np.ndarray]:
-    for name in ("objects.csv", "reference.ply"):
+def _check_world(path: Path, what: str, files=("objects.csv", "reference.ply")) -> None:
+    """Before any work (or progress bar): a missing file is one clean message."""
+    for name in files:
         if not (path / name).is_file():
             raise InputError(f"the {what} is not a built world folder (no {name}; build it "
                              "with `ess world build`)", path=path)
+
+
+def _world(path: Path, what: str) -> tuple[WorldObjects, np.ndarray, np.ndarray]:
+    _check_world(path, what)
     points, ids = read_ply(path / "reference.ply")
     return read_objects(path), points, ids
 
@@ -82,6 +87,8 @@ def evaluate_mission(mission_dir, truth_dir, twin_dir=None, after=None, out_dir=
     mission, truth_dir = Path(mission_dir), Path(truth_dir)
     twin_dir = Path(twin_dir) if twin_dir is not None else truth_dir
     out = Path(out_dir) if out_dir is not None else mission / "evaluation"
+    _check_world(truth_dir, "truth", ("objects.csv", "reference.ply", "truth.npz"))
+    _check_world(twin_dir, "twin")
     gathered = load_gathered(mission)
     if after and gathered.scan is None:
         raise InputError("the gathered cloud has no scan index, so it cannot be scored after "
@@ -164,6 +171,7 @@ def evaluate_cloud(cloud_path, twin_dir, out_dir, config: Config | None = None,
 
     cfg = (config or load_config()).evaluation
     twin_dir = Path(twin_dir)
+    _check_world(twin_dir, "twin")
     bar = tqdm(total=4, desc="evaluate", unit="step", file=sys.stderr, disable=not progress,
                leave=False)
     try:
