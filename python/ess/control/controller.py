@@ -103,6 +103,7 @@ class Controller:
         """IDLE -> SCANNING when the start is an SP (or there is no plan), else -> READY."""
         self.journal.write("start", pk_sps=len(self.pk), total_sps=self.max_sps,
                            t=self.robot.clock.now())
+        self._journal_parts(self.robot.clock.now())
         self._take_clouds()  # where it stands, before it scans there
         here = self._here()
         if self.pk and math.dist(self.pk[0], here) <= self.control.start_tolerance_m:
@@ -197,7 +198,9 @@ class Controller:
             self.over = f"time budget of {self.time_budget_s:.0f} s spent"
             return None
         here = self._here()
-        while self.pk:  # the PK SPs in order (one where the robot stands is done)
+        # The PK SPs in order (one where the robot stands is done); with the parts processed
+        # one after another, a later part's SPs wait for this part's NBS (§3.4.7).
+        while self.pk and self.phase.pk_due(self.pk[0]):
             x, y = self.pk.pop(0)
             if math.dist((x, y), here) > self.control.start_tolerance_m:
                 return Target(x, y, "pk")
@@ -208,16 +211,23 @@ class Controller:
         if stats:
             self.journal.write("static_update", t=now, **stats)
         d = self.phase.next_scan()
+        self._journal_parts(now)  # a part's share, or its end and the next one's start
         self.journal.write("decision", action=d.action, reason=d.reason, gain=d.gain,
                            candidates=len(d.candidates), compute_s=d.compute_s, t=now,
                            clouds=self.phase.clouds,
                            **({"x": d.target[0], "y": d.target[1]} if d.target else {}))
+        if d.action == "next_part":  # this part is done: the next one's PK SPs, then NBS
+            return self._plan_next(now)
         if d.action == "scan":
             return Target(*d.target, "nbs", d.gain)
         if d.action == "return":
             return Target(*self.phase.start_xy, "return")
         self.over = d.reason
         return None
+
+    def _journal_parts(self, now: float) -> None:
+        for e in self.phase.take_part_events():
+            self.journal.write("part", t=now, **e)
 
     def _scanning(self, now: float) -> None:
         if not (self.robot.scanner.scan_finished() or self._operator_a):

@@ -85,3 +85,44 @@ def part_sizes(labels: np.ndarray, k: int) -> np.ndarray:
     """Free cells per part, (k,) int64."""
     lab = np.asarray(labels).ravel()
     return np.bincount(lab[lab >= 0], minlength=k)
+
+
+class PartMap:
+    """The parts as regions of the plane, for the NBS phase of ``sequential`` (§3.4.7).
+
+    ``divide`` labels only the free reachable cells of the prior. The NBS phase asks about
+    points the prior may call occupied (a moved machine, a voxel the LiDAR sees) or that lie
+    outside the prior's grid, so every point of the plane is given the part of the nearest
+    labelled cell (outside the grid: of the nearest edge cell): the parts tile the plane and
+    their boundaries stay where ``divide`` drew them.
+    """
+
+    def __init__(self, labels: np.ndarray, resolution: float, origin=(0.0, 0.0)):
+        from scipy.ndimage import distance_transform_edt
+
+        lab = np.asarray(labels, dtype=np.int64)
+        if lab.ndim != 2 or not (lab >= 0).any():
+            raise ValueError("labels: expected a 2-D array with at least one labelled cell")
+        if not resolution > 0:
+            raise ValueError(f"resolution must be > 0, got {resolution}")
+        # Index of the nearest labelled cell of every cell (Euclidean, in cells).
+        _, (iy, ix) = distance_transform_edt(lab < 0, return_indices=True)
+        self.labels = lab[iy, ix]
+        self.k = int(lab.max()) + 1
+        self.resolution = float(resolution)
+        self.origin = (float(origin[0]), float(origin[1]))
+
+    @classmethod
+    def from_grid(cls, labels: np.ndarray, grid) -> PartMap:
+        """Of a Grid2D's labels (``divide``'s output on that grid)."""
+        return cls(labels, grid.resolution, grid.origin)
+
+    def part_at(self, xy) -> np.ndarray:
+        """(N,) part of each (N, 2) world point (of each (x, y[, z]) row)."""
+        p = np.asarray(xy, dtype=np.float64)
+        p = p.reshape(-1, p.shape[-1])[:, :2]
+        cells = np.floor((p - np.asarray(self.origin)) / self.resolution).astype(np.int64)
+        h, w = self.labels.shape
+        x = np.clip(cells[:, 0], 0, w - 1)
+        y = np.clip(cells[:, 1], 0, h - 1)
+        return self.labels[y, x]

@@ -18,7 +18,7 @@ from ess.errors import InputError
 from ess.maps import DenseGrid
 from ess.planning import candidates as cand
 from ess.planning import visibility as vis
-from ess.planning.division import divide, part_of
+from ess.planning.division import PartMap, divide, part_of
 from ess.planning.grid2d import FREE, Grid2D
 from ess.planning.ordering import order_positions
 from ess.planning.plan import Plan, ScanningPosition
@@ -36,6 +36,7 @@ class PkResult:
     grid: Grid2D  # the projected prior (not inflated)
     seen_cells: np.ndarray  # (H, W) bool: cells seen from the plan's SPs (Fig. 3.5)
     timings_s: dict
+    parts: PartMap | None = None  # the model division (§3.4.7); None when undivided
 
 
 def _planning_grid(prior: Prior) -> Grid2D:
@@ -242,7 +243,8 @@ def run_pk(prior: Prior, config: Config, start_xy: tuple[float, float],
                 notes=notes)
     seen = _seen_cells(grid, sps, sets, chosen, targets, config, progress)
     timings["total"] = time.perf_counter() - t0
-    return PkResult(plan=plan, grid=grid, seen_cells=seen, timings_s=timings)
+    parts = PartMap.from_grid(labels, inflated) if labels is not None else None
+    return PkResult(plan=plan, grid=grid, seen_cells=seen, timings_s=timings, parts=parts)
 
 
 def _seen_cells(grid: Grid2D, sps, sets, chosen, targets, config: Config,

@@ -141,15 +141,17 @@ class RobotMission:
     def run(self, prior_path, pk_sps, max_sps, signals: StopSignals, progress: bool) -> str:
         node, config = self.node, self.config
         start = tuple(node.pose()[:2])
-        pk = []
+        pk, parts = [], None
         sps = config.planner.sps if pk_sps is None else pk_sps
         if sps > 0:
             cfg = replace(config, planner=replace(config.planner, sps=sps))
             result = run_plan(prior_path, self.out / "plan", cfg, start=start,
                               progress=progress)
             pk = [(sp.x, sp.y) for sp in result.plan.scanning_positions]
+            parts = result.parts
         self.planned = pk  # the controller keeps its own copy to pop from
         phase = NbsPhase(config, self.prior.resolution, self.prior.floor_z, start, self.rng)
+        phase.use_parts(parts, pk, config.nbs.max_sps if max_sps is None else max_sps)
         lidar = _UsedClouds(node, self.lidar_ply, self.journal)
         robot = RobotInterfaces(navigation=self.nav, scanner=node, lidar=lidar,
                                 localisation=node, clock=node, operator=node)

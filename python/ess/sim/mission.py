@@ -48,7 +48,7 @@ class SimMission:
     def __init__(self, truth: GroundTruth, config: Config, out_dir: Path, seed: int,
                  pk_sps=(), total_sps: int | None = None,
                  joy_events: list[JoyEvent] | None = None, blockers: list[Blocker] = (),
-                 progress: bool = True):
+                 progress: bool = True, parts=None):
         self.truth, self.config, self.out = truth, config, Path(out_dir)
         self.rng = np.random.default_rng(seed)
         self.progress = progress
@@ -60,6 +60,8 @@ class SimMission:
                                                    self.robot)
         self.phase = NbsPhase(config, truth.resolution, truth.floor_z, truth.start_xy,
                               self.rng)
+        self.phase.use_parts(parts, pk_sps, config.nbs.max_sps if total_sps is None
+                             else total_sps)  # §3.4.7: only with part_mode sequential
         self.controller = Controller(self._interfaces(), self.phase, config, self.journal,
                                      pk_sps, total_sps)
         self._scored = (0, 0)  # (scans, static updates) of the last coverage row
@@ -146,14 +148,15 @@ class SimMission:
 def run_mission(truth: GroundTruth, out_dir: Path, config: Config, pk_sps: list,
                 total_sps: int, seed: int, progress: bool = True,
                 joy_events: list[JoyEvent] | None = None,
-                blockers: list[Blocker] = ()) -> str:
+                blockers: list[Blocker] = (), parts=None) -> str:
     """Runs a mission into out_dir (config.yaml first, then everything as it happens);
-    returns why it stopped."""
+    returns why it stopped. parts: the PK phase's division (ess.planning.division.PartMap),
+    used by NBS when planner.part_mode is sequential."""
     out_dir = Path(out_dir)
     os.makedirs(out_dir, exist_ok=True)
     save_config(config, out_dir / "config.yaml")
     mission = SimMission(truth, config, out_dir, seed, pk_sps, total_sps, joy_events,
-                         blockers, progress)
+                         blockers, progress, parts)
     try:
         return mission.run()
     finally:

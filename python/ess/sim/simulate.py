@@ -25,10 +25,11 @@ def simulate(truth: Path, out: Path, config: Config, prior: Path | None, seed: i
         raise InputError("mission folder exists and is not empty (choose a new one)", path=out)
     events = load_joy_script(joy_script) if joy_script is not None else None
     world = GroundTruth.load(truth)
-    pk = []
+    pk, parts = [], None
     if use_pk:
         result = run_plan(prior or truth, out / "plan", config, start=world.start_xy,
                           progress=progress)
         pk = [(sp.x, sp.y) for sp in result.plan.scanning_positions]
+        parts = result.parts
     return run_mission(world, out, config, pk, config.nbs.max_sps, seed, progress,
-                       joy_events=events, blockers=blockers)
+                       joy_events=events, blockers=blockers, parts=parts)

@@ -8,10 +8,14 @@ away; too few and the neighbourhood grows. The gain of each is the number of dis
 unknown voxels its rays meet first in the static model (inside the height band, beyond the
 scanner's minimum range). The best candidate is the next SP unless its gain is below the
 threshold: then the robot goes back to the start (§3.4.6).
+
+With a `region` (§3.4.7, the parts processed one after another) candidates are kept only
+inside it and only unknown voxels inside it count towards the gain (ess.planning.nbs.parts).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,7 +23,7 @@ import numpy as np
 from ess.config import Config
 from ess.maps import DenseGrid, OccupancyMap
 from ess.planning.grid2d import FREE, Grid2D
-from ess.planning.nbs.core import gains
+from ess.planning.nbs.core import gains, gains_in_region
 from ess.planning.visibility import sphere_directions
 
 
@@ -27,13 +31,19 @@ from ess.planning.visibility import sphere_directions
 class Decision:
     """What to do next, and why."""
 
-    action: str  # 'scan' (go to target and scan), 'return' (to the start), 'end'
+    action: str  # 'scan' (go to target and scan), 'return' (to the start), 'end',
+    #   'next_part' (the current part is done, the next one starts: its PK SPs, then NBS)
     reason: str
     target: tuple[float, float] | None = None
     gain: int = 0
     candidates: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (N, 2) world
     gains: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     compute_s: float = 0.0  # how long the decision took
+    part: int | None = None  # the part it was made in (sequential parts), else None
+
+
+# A region of the plane: (M, 2 or 3) points -> (M,) bool, True inside.
+Region = Callable[[np.ndarray], np.ndarray]
 
 
 class NbsPlanner:
@@ -60,8 +70,9 @@ class NbsPlanner:
         grid = Grid2D.from_octree(world_model, self.floor_z + lo, self.floor_z + hi)
         return grid.inflate(self.config.robot.inflation_m, unknown_as_occupied=True)
 
-    def sample(self, footprint: Grid2D, position) -> np.ndarray:
-        """(N, 2) world positions of candidates around `position` (§3.4.4)."""
+    def sample(self, footprint: Grid2D, position, region: Region | None = None) -> np.ndarray:
+        """(N, 2) world positions of candidates around `position` (§3.4.4), inside `region`
+        when one is given."""
         nbs = self.config.nbs
         here = footprint.world_to_cell(np.asarray(position, float)[None, :2])[0]
         if not footprint.contains(here[None])[0]:
@@ -76,13 +87,14 @@ class NbsPlanner:
         side = nbs.neighbourhood_m
         found = np.zeros((0, 2))
         for _ in range(nbs.max_growths + 1):
-            found = self._sample_square(footprint, reachable, position, side)
+            found = self._sample_square(footprint, reachable, position, side, region)
             if len(found) >= nbs.min_candidates:
                 break
             side *= nbs.growth
         return found
 
-    def _sample_square(self, footprint: Grid2D, reachable: np.ndarray, position, side: float):
+    def _sample_square(self, footprint: Grid2D, reachable: np.ndarray, position, side: float,
+                       region: Region | None):
         nbs = self.config.nbs
         step = side / np.sqrt(nbs.candidates)
         phase = self.rng.uniform(0, step, 2)
@@ -93,12 +105,14 @@ class NbsPlanner:
         for point in lattice:
             for _ in range(nbs.max_redraws + 1):
                 p = point + self.rng.normal(0.0, nbs.noise_sigma_m, 2)
-                if self._valid(footprint, reachable, position, p):
+                if self._valid(footprint, reachable, position, p, region):
                     kept.append(p)
                     break
         return np.array(kept).reshape(-1, 2)
 
-    def _valid(self, footprint: Grid2D, reachable, position, p) -> bool:
+    def _valid(self, footprint: Grid2D, reachable, position, p, region) -> bool:
+        if region is not None and not region(p[None])[0]:
+            return False
         if np.hypot(*(p - np.asarray(position[:2]))) < self.config.nbs.min_distance_m:
             return False
         if any(np.hypot(p[0] - x, p[1] - y) < 0.5 for x, y in self.rejected):
@@ -107,17 +121,22 @@ class NbsPlanner:
         return bool(footprint.contains(c[None])[0] and reachable[c[1], c[0]])
 
     def decide(self, world_model: OccupancyMap, static_model: OccupancyMap,
-               position) -> Decision:
-        """The next SP from the current models (§3.4.6)."""
+               position, region: Region | None = None) -> Decision:
+        """The next SP from the current models (§3.4.6); candidates and the voxels of their
+        gain restricted to `region` when one is given (§3.4.7)."""
         nbs, tls = self.config.nbs, self.config.tls
-        cands = self.sample(self.footprint_grid(world_model), position)
+        cands = self.sample(self.footprint_grid(world_model), position, region)
         if len(cands) == 0:
             return Decision("return", "no reachable candidate")
         z = self.floor_z + tls.height_m
         xyz = np.column_stack([cands, np.full(len(cands), z)])
         band = (self.floor_z + nbs.gain_band[0], self.floor_z + nbs.gain_band[1])
-        g = gains(DenseGrid.from_map(static_model), xyz, self.directions, tls.min_range_m,
-                  tls.max_range_m, band)
+        grid = DenseGrid.from_map(static_model)
+        if region is None:
+            g = gains(grid, xyz, self.directions, tls.min_range_m, tls.max_range_m, band)
+        else:
+            g = gains_in_region(grid, xyz, self.directions, tls.min_range_m, tls.max_range_m,
+                                band, region)
         best = int(np.argmax(g))
         if g[best] < nbs.gain_threshold:
             return Decision("return", f"best gain {int(g[best])} below threshold "

@@ -16,6 +16,11 @@ lazily; the dynamic-object eraser runs with every n-th cloud; the static model g
 SPs in one batch, then one SP at a time; the next SP is the best-gain candidate, and a best
 gain below the threshold sends the robot back to the start (once more from there when
 `after_return: continue`).
+
+With `planner.part_mode: sequential` and the division of the PK phase (`use_parts`), the
+parts are processed one after another (§3.4.7, ess.planning.nbs.parts): `pk_due` says which
+PK SPs are scanned now, decisions are restricted to the current part, and a decision
+'next_part' says the part is done; `take_part_events` gives what the journal should say.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from ess.planning.grid2d import FREE
 from ess.planning.nbs.core import approximate_static, approximate_static_batch
 from ess.planning.nbs.decision import Decision, NbsPlanner
 from ess.planning.nbs.operator_filter import operator_mask
+from ess.planning.nbs.parts import PartSchedule
 from ess.pointcloud import downsample
 
 
@@ -61,6 +67,25 @@ class NbsPhase:
         self.last_pose: np.ndarray | None = None  # (x, y, z, yaw) of the last cloud's sensor
         self._stale = False  # clouds inserted lazily since the last update_inner()
         self._returned = False  # went back to the start since the last scan
+        self.parts: PartSchedule | None = None  # the parts one after another (§3.4.7)
+
+    # --- the model division (§3.4.7) ---------------------------------------------------
+    def use_parts(self, parts, pk_sps, max_sps: int) -> bool:
+        """Processes the parts of `parts` (a PartMap, or None) one after another when the
+        config says `planner.part_mode: sequential`; returns whether it does. pk_sps: the
+        plan's SPs (x, y) in visiting order; max_sps: all SPs of the mission."""
+        if parts is None or parts.k < 2 or self.config.planner.part_mode != "sequential":
+            return False
+        self.parts = PartSchedule(parts, pk_sps, max_sps)
+        return True
+
+    def pk_due(self, xy) -> bool:
+        """Whether the PK SP at xy is scanned now (not while an earlier part's NBS runs)."""
+        return self.parts is None or self.parts.due(xy)
+
+    def take_part_events(self) -> list[dict]:
+        """Part starts and ends since the last call (oldest first), for the journal."""
+        return [] if self.parts is None else self.parts.take_events()
 
     # --- what the robot senses ----------------------------------------------------------
     def add_cloud(self, points, sensor_pose) -> CloudUse:
@@ -102,6 +127,8 @@ class NbsPhase:
             raise ValueError(f"position must be 3 finite numbers (x, y, z), got {position}")
         self.scans.append(p)
         self._returned = False
+        if self.parts is not None and not prior:
+            self.parts.nbs_scans += 1
         return None if prior else self.finish_prior()
 
     def finish_prior(self) -> dict | None:
@@ -125,21 +152,49 @@ class NbsPhase:
         """Where to scan next (§3.4.6), from `position` (x, y) or the last cloud's pose.
 
         action 'scan': go to target and scan; 'return': go to the start and ask again from
-        there; 'end': go to the start, the phase is over. Pending PK scans are approximated
-        first. `compute_s` of the decision holds its time."""
+        there; 'end': go to the start, the phase is over; 'next_part' (sequential parts only):
+        the current part is done, go on with the next part's PK SPs, then ask again. Pending
+        PK scans are approximated first. `compute_s` of the decision holds its time."""
         t0 = time.perf_counter()
         self.finish_prior()
         if position is None:
             if self.last_pose is None:
                 raise ValueError("next_scan needs a position before the first cloud")
             position = self.last_pose[:2]
-        decision = self.planner.decide(self.dynamic_model(), self.static,
-                                       tuple(float(v) for v in position[:2]))
+        position = tuple(float(v) for v in position[:2])
+        if self.parts is not None:
+            decision = self._next_in_part(position)
+        else:
+            decision = self.planner.decide(self.dynamic_model(), self.static, position)
         if decision.action == "return":
             if self._returned or self.config.nbs.after_return == "stop":
                 decision.action = "end"
             self._returned = True
         decision.compute_s = time.perf_counter() - t0
+        return decision
+
+    def _next_in_part(self, position) -> Decision:
+        """The decision restricted to the current part; 'next_part' when it is done (the
+        last part's end is §3.4.6's return to the start)."""
+        parts = self.parts
+        if parts.share is None:
+            parts.begin_nbs(len(self.scans))
+        part = parts.current
+        if parts.share_used:
+            why = f"its share of {parts.share} NBS SPs is used"
+            decision = Decision("end" if parts.last else "return", f"part {part}: {why}")
+        else:
+            decision = self.planner.decide(self.dynamic_model(), self.static, position,
+                                           parts.region())
+            why = decision.reason
+            decision.reason = f"part {part}: {decision.reason}"
+        decision.part = part
+        if decision.action == "scan":
+            return decision
+        parts.end(why)
+        if part < parts.current:  # a next part has begun
+            decision.action = "next_part"
+            decision.reason += f"; part {parts.current} starts"
         return decision
 
     def reject(self, target) -> None:
