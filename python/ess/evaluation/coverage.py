@@ -3,6 +3,10 @@
 The mission appends one row per scan and flushes it to disk at once, so a crashed or killed
 mission keeps every row it finished. A row counts only once its newline is written: a torn
 last line (the crash came mid-write) is dropped by the reader.
+
+The scores of both scanners (§4.2.1): the TLS (its gathered points, and the static model
+approximated from the LiDAR) and the LiDAR's dynamic model (S_dynamic, SM_dynamic). Files
+written before those two columns existed still read; their dynamic scores are NaN.
 """
 
 from __future__ import annotations
@@ -31,6 +35,8 @@ class CoverageRow:
     SM_tls: float  # Eq. 3.8 of the gathered TLS points
     S_static: float  # Eq. 3.7 of the approximated static model
     SM_static: float  # Eq. 3.8 of the approximated static model
+    S_dynamic: float = math.nan  # Eq. 3.7 of the LiDAR's dynamic model (NaN: not recorded)
+    SM_dynamic: float = math.nan  # Eq. 3.8 of the LiDAR's dynamic model
 
     def __post_init__(self) -> None:
         if self.phase not in PHASES:
@@ -38,6 +44,8 @@ class CoverageRow:
 
 
 HEADER = [f.name for f in fields(CoverageRow)]
+# The header before the LiDAR's scores were recorded: read, its dynamic scores NaN.
+HEADER_NO_DYNAMIC = HEADER[:-2]
 
 
 def _format(value) -> str:
@@ -72,6 +80,8 @@ def append_row(path: str | os.PathLike, row: CoverageRow) -> None:
 def _parse(record: dict, path: Path, line: int) -> CoverageRow:
     values = {}
     for field in fields(CoverageRow):
+        if field.name not in record and field.name not in HEADER_NO_DYNAMIC:
+            continue  # a file of the older header: the default (NaN)
         text = record.get(field.name)
         if text is None:
             raise InputError("missing value", path=path, row=line, field=field.name)
@@ -97,7 +107,7 @@ def read_rows(path: str | os.PathLike) -> list[CoverageRow]:
     reader = csv.DictReader(io.StringIO(complete))
     if reader.fieldnames is None:
         return []
-    if reader.fieldnames != HEADER:
+    if reader.fieldnames not in (HEADER, HEADER_NO_DYNAMIC):
         raise InputError(f"unexpected header {','.join(reader.fieldnames)!r}, expected "
                          f"{','.join(HEADER)!r}", path=path, row=1)
     return [_parse(rec, path, i) for i, rec in enumerate(reader, start=2)]
@@ -107,7 +117,9 @@ def read_rows(path: str | os.PathLike) -> list[CoverageRow]:
 _SERIES = (("S_tls", "TLS data, $S$", "tab:blue", "-", "o"),
            ("SM_tls", "TLS data, $S_M$", "tab:blue", "--", "s"),
            ("S_static", "static model, $S$", "tab:red", "-", "o"),
-           ("SM_static", "static model, $S_M$", "tab:red", "--", "s"))
+           ("SM_static", "static model, $S_M$", "tab:red", "--", "s"),
+           ("S_dynamic", "LiDAR dynamic model, $S$", "tab:green", "-", "o"),
+           ("SM_dynamic", "LiDAR dynamic model, $S_M$", "tab:green", "--", "s"))
 _SHADE = {"PK": ("#dbe9f6", "PK scans (planned ahead)"),
           "NBS": ("#fdebd3", "NBS scans (chosen online)")}
 
@@ -131,7 +143,10 @@ def plot_coverage(rows: list[CoverageRow], path_png: str | os.PathLike, title: s
     scans = [r.scan for r in rows]
     handles = []
     for name, label, color, style, marker in _SERIES:
-        (line,) = ax.plot(scans, [getattr(r, name) for r in rows], color=color, ls=style,
+        values = [getattr(r, name) for r in rows]
+        if rows and not any(map(math.isfinite, values)) and name.endswith("_dynamic"):
+            continue  # a file from before the LiDAR's scores were recorded
+        (line,) = ax.plot(scans, values, color=color, ls=style,
                           marker=marker, ms=3.5, lw=1.4, label=label)
         handles.append(line)
     handles += [Patch(color=c, label=text) for phase, (c, text) in _SHADE.items()

@@ -111,14 +111,10 @@ class SimMission:
         if now == self._scored or not self.phase.scans:
             return
         self._scored = now
-        truth = self.truth.truth
-        # The TLS data are points only (no free space): Eq. 3.8's S_M is their score.
-        tls = compare_points(self.tls_voxels(), truth)
-        static = compare(self.phase.static, truth)
         x, y = self.robot.body.xy
-        row = CoverageRow(len(self.phase.scans), self.controller.scan_phase, x, y,
-                          self.robot.now(), tls.S, tls.S_M, static.S, static.S_M)
-        append_row(self.out / "coverage.csv", row)
+        append_row(self.out / "coverage.csv",
+                   coverage_row(self.truth, self.phase, self.robot.tls_keys,
+                                self.controller.scan_phase, x, y, self.robot.now()))
 
     def tls_voxels(self) -> np.ndarray:
         """(M, 3) centres of the voxels the gathered TLS points fall in."""
@@ -143,6 +139,20 @@ class SimMission:
                      self.out / "mission.png",
                      title=f"{self.truth.name}: {scans} scans, {body.odometer_m:.0f} m "
                            f"driven, {body.t / 60:.0f} min{final}")
+
+
+def coverage_row(truth: GroundTruth, phase: NbsPhase, tls_keys: np.ndarray, scan_phase: str,
+                 x: float, y: float, t: float) -> CoverageRow:
+    """The similarity scores after the phase's last scan (Eqs. 3.7, 3.8) of both scanners:
+    the gathered TLS points (tls_keys: their voxels, packed), the static model and the
+    LiDAR's dynamic model."""
+    labels = truth.truth
+    # The TLS data are points only (no free space): Eq. 3.8's S_M is their score.
+    tls = compare_points(centre(unpack_keys(tls_keys), truth.resolution), labels)
+    static = compare(phase.static, labels)
+    dynamic = compare(phase.dynamic_model(), labels)
+    return CoverageRow(len(phase.scans), scan_phase, x, y, t, tls.S, tls.S_M, static.S,
+                       static.S_M, dynamic.S, dynamic.S_M)
 
 
 def run_mission(truth: GroundTruth, out_dir: Path, config: Config, pk_sps: list,

@@ -28,13 +28,16 @@ def _cells(grid: Grid2D) -> np.ndarray:
 
 
 def plot_mission(grid: Grid2D, trajectory: np.ndarray, events: list[dict],
-                 start_xy, path: str | os.PathLike, title: str = "") -> Figure:
+                 start_xy, path: str | os.PathLike, title: str = "",
+                 route_label: str | None = "driven path") -> Figure:
     """Writes the picture to `path` (PNG, atomically); returns its Figure.
 
-    trajectory: (K, 2+) driven x, y; events: the journal's records (scan, unreachable)."""
+    trajectory: (K, 2+) driven x, y; events: the journal's records (scan, unreachable);
+    route_label None: no legend entry for the path (a point robot drives none)."""
     fig, ax = map_figure(grid, _cells(grid))
-    route = np.asarray(trajectory, float).reshape(len(trajectory), -1)
+    route = np.asarray(trajectory, float)
     if len(route):
+        route = route.reshape(len(route), -1)
         ax.plot(route[:, 0], route[:, 1], "-", color=PATH_COLOUR, lw=1.2, zorder=3)
     outline = [patheffects.withStroke(linewidth=2.5, foreground="white")]
     scans = [e for e in events if e.get("event") == "scan"]
@@ -52,7 +55,8 @@ def plot_mission(grid: Grid2D, trajectory: np.ndarray, events: list[dict],
     ax.set_title(title or f"mission: {len(scans)} scans", fontsize=11)
     handles = [Patch(facecolor=np.array(c) / 255, edgecolor="0.3", label=name)
                for name, c in CELL_COLOURS.items()]
-    handles += [Line2D([], [], color=PATH_COLOUR, lw=1.2, label="driven path")]
+    if route_label is not None:
+        handles += [Line2D([], [], color=PATH_COLOUR, lw=1.2, label=route_label)]
     handles += [Line2D([], [], ls="", marker="o", mfc=PHASE_COLOURS[p], mec="white",
                        label=f"{p} scan (order)") for p in phases]
     if len(lost):

@@ -10,6 +10,7 @@ from ess.planning.run_plan import run_plan
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.mission import run_mission
 from ess.sim.operator_script import load_joy_script
+from ess.sim.point_mission import run_point_mission
 from ess.sim.sim_robot import Blocker
 
 
@@ -17,13 +18,17 @@ def simulate(truth: Path, out: Path, config: Config, prior: Path | None, seed: i
              use_pk: bool = True, progress: bool = True, joy_script: Path | None = None,
              blockers: list[Blocker] = ()) -> str:
     """PK plan (config.planner.sps SPs) on the prior into out/plan unless not use_pk, then
-    a mission of at most config.nbs.max_sps scans in the truth; returns why it stopped.
+    a mission of at most config.nbs.max_sps scans in the truth, by the robot or, with
+    config.mission.mode 'point', by §4.2's point robot; returns why it stopped.
     joy_script: timed game-pad events (ess.sim.operator_script); blockers: obstacles the
     navigation does not see."""
     out = Path(out)
     if out.exists() and any(out.iterdir()):
         raise InputError("mission folder exists and is not empty (choose a new one)", path=out)
     events = load_joy_script(joy_script) if joy_script is not None else None
+    if config.mission.mode == "point" and (events or blockers):
+        raise InputError("an operator script or blockers need a robot that drives "
+                         "(mission.mode: robot)", field="mission.mode")
     world = GroundTruth.load(truth)
     pk, parts = [], None
     if use_pk:
@@ -31,5 +36,8 @@ def simulate(truth: Path, out: Path, config: Config, prior: Path | None, seed: i
                           progress=progress)
         pk = [(sp.x, sp.y) for sp in result.plan.scanning_positions]
         parts = result.parts
+    if config.mission.mode == "point":  # §4.2's evaluation program: no robot to drive
+        return run_point_mission(world, out, config, pk, config.nbs.max_sps, seed, progress,
+                                 parts=parts)
     return run_mission(world, out, config, pk, config.nbs.max_sps, seed, progress,
                        joy_events=events, blockers=blockers, parts=parts)
