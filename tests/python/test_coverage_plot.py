@@ -13,7 +13,8 @@ from ess.evaluation.coverage import HEADER
 
 def rows(n: int = 6, pk: int = 3) -> list[CoverageRow]:
     return [CoverageRow(i, "PK" if i <= pk else "NBS", 1.05 * i, -2.5 + i / 3, 61.7 * i,
-                        0.1 * i, 0.12 * i - 0.01, 0.08 * i, 0.1 * i + 1 / 3)
+                        0.1 * i, 0.12 * i - 0.01, 0.08 * i, 0.1 * i + 1 / 3, 0.05 * i,
+                        0.04 * i - 0.02)
             for i in range(1, n + 1)]
 
 
@@ -55,10 +56,10 @@ def test_nan_and_bad_files(tmp_path):
     (tmp_path / "empty.csv").write_text("")
     assert read_rows(tmp_path / "empty.csv") == []
     bad = tmp_path / "bad.csv"
-    bad.write_text(",".join(HEADER) + "\n1,PK,0,0,0,0.1,0.1,x,0.1\n")
+    bad.write_text(",".join(HEADER) + "\n1,PK,0,0,0,0.1,0.1,x,0.1,0.1,0.1\n")
     with pytest.raises(InputError, match=r"bad.csv: row 2: field 'S_static'"):
         read_rows(bad)
-    bad.write_text(",".join(HEADER) + "\n1,XY,0,0,0,0.1,0.1,0.1,0.1\n")
+    bad.write_text(",".join(HEADER) + "\n1,XY,0,0,0,0.1,0.1,0.1,0.1,0.1,0.1\n")
     with pytest.raises(InputError, match="field 'phase'"):
         read_rows(bad)
     other = tmp_path / "other.csv"
