@@ -28,5 +28,6 @@ min_gain: 1              # §3.3.4: stop when an SP adds fewer new cells/voxels 
 first: start             # §4.2.2: the start as first SP costs no coverage, and its known pose
                          #   helps localisation (Tab. 4.6 "fixed")
 parts: 1                 # §3.4.7 model division; 1 = undivided (Tab. 4.6 "None")
-part_mode: merged        # §3.4.7 way 1: NBS ignores the parts; 'sequential' = way 2
+part_mode: merged        # §3.4.7 way 1: NBS ignores the parts; 'sequential' = way 2: the
+                         #   parts one after another, NBS restricted to the current part
 seed: 0                  # one seeded numpy Generator for the SPC offsets (same seed, same plan)

@@ -109,6 +109,19 @@ def test_decisions_stay_in_the_current_part_until_it_ends():
                      (1, "end")]
 
 
+def test_a_part_ends_when_its_best_gain_is_below_the_threshold():
+    p = room_phase(**{"nbs.gain_threshold": 10**9, "nbs.after_return": "continue"})
+    assert p.use_parts(halves(), [(2.0, 2.0)], max_sps=10)
+    p.add_scan((2.0, 2.0, 1.0), prior=True)
+    d = p.next_scan()
+    assert d.action == "next_part" and "below threshold" in d.reason and d.part == 0
+    last = p.next_scan()  # the last part: §3.4.6, back to the start once, then over
+    assert last.action == "return" and last.part == 1 and "below threshold" in last.reason
+    assert p.next_scan().action == "end"
+    ends = [e for e in p.take_part_events() if e["kind"] == "end"]
+    assert [e["part"] for e in ends] == [0, 1, 1] and "below threshold" in ends[0]["reason"]
+
+
 def test_merged_ignores_the_parts():
     merged, plain = room_phase(**{"planner.part_mode": "merged"}), room_phase()
     assert not merged.use_parts(halves(), [(2.0, 2.0)], max_sps=4)
