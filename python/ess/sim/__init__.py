@@ -1,7 +1,8 @@
 """The offline simulator (DESIGN.md sim/): a built world folder is the ground truth.
 
 ground_truth.GroundTruth is the world as the models see it; lidar and tls cast its rays, robot
-drives its 2D grid, clouds writes what they measure, mission runs it all.
+drives its 2D grid, clouds writes what they measure, mission runs it all (point_mission:
+§4.2's point robot, no driving).
 """
 
 from ess.pointcloud import downsample
