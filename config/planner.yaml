@@ -28,7 +28,8 @@ min_gain: 1              # §3.3.4: stop when an SP adds fewer new cells/voxels 
 first: start             # §4.2.2: the start as first SP costs no coverage, and its known pose
                          #   helps localisation (Tab. 4.6 "fixed")
 parts: 1                 # §3.4.7 model division; 1 = undivided (Tab. 4.6 "None")
-part_mode: merged        # §3.4.7 way 1: NBS ignores the parts; 'sequential' = way 2
+part_mode: merged        # §3.4.7 way 1: NBS ignores the parts; 'sequential' = way 2: the
+                         #   parts one after another, NBS restricted to the current part
 order: improved          # §3.3.5 SP order driven: the thesis' greedy nearest neighbour, then
                          #   2-opt / Or-opt (exact up to 10 SPs), never longer; 'greedy' drives
                          #   the thesis' own order to replay its runs (both lengths reported)

@@ -48,7 +48,7 @@ class SimMission:
     def __init__(self, truth: GroundTruth, config: Config, out_dir: Path, seed: int,
                  pk_sps=(), total_sps: int | None = None,
                  joy_events: list[JoyEvent] | None = None, blockers: list[Blocker] = (),
-                 progress: bool = True):
+                 progress: bool = True, parts=None):
         self.truth, self.config, self.out = truth, config, Path(out_dir)
         self.rng = np.random.default_rng(seed)
         self.progress = progress
@@ -60,6 +60,8 @@ class SimMission:
                                                    self.robot)
         self.phase = NbsPhase(config, truth.resolution, truth.floor_z, truth.start_xy,
                               self.rng)
+        self.phase.use_parts(parts, pk_sps, config.nbs.max_sps if total_sps is None
+                             else total_sps)  # §3.4.7: only with part_mode sequential
         self.controller = Controller(self._interfaces(), self.phase, config, self.journal,
                                      pk_sps, total_sps)
         self._scored = (0, 0)  # (scans, static updates) of the last coverage row
@@ -109,14 +111,10 @@ class SimMission:
         if now == self._scored or not self.phase.scans:
             return
         self._scored = now
-        truth = self.truth.truth
-        # The TLS data are points only (no free space): Eq. 3.8's S_M is their score.
-        tls = compare_points(self.tls_voxels(), truth)
-        static = compare(self.phase.static, truth)
         x, y = self.robot.body.xy
-        row = CoverageRow(len(self.phase.scans), self.controller.scan_phase, x, y,
-                          self.robot.now(), tls.S, tls.S_M, static.S, static.S_M)
-        append_row(self.out / "coverage.csv", row)
+        append_row(self.out / "coverage.csv",
+                   coverage_row(self.truth, self.phase, self.robot.tls_keys,
+                                self.controller.scan_phase, x, y, self.robot.now()))
 
     def tls_voxels(self) -> np.ndarray:
         """(M, 3) centres of the voxels the gathered TLS points fall in."""
@@ -144,17 +142,32 @@ class SimMission:
                            f"driven, {body.t / 60:.0f} min{final}")
 
 
+def coverage_row(truth: GroundTruth, phase: NbsPhase, tls_keys: np.ndarray, scan_phase: str,
+                 x: float, y: float, t: float) -> CoverageRow:
+    """The similarity scores after the phase's last scan (Eqs. 3.7, 3.8) of both scanners:
+    the gathered TLS points (tls_keys: their voxels, packed), the static model and the
+    LiDAR's dynamic model."""
+    labels = truth.truth
+    # The TLS data are points only (no free space): Eq. 3.8's S_M is their score.
+    tls = compare_points(centre(unpack_keys(tls_keys), truth.resolution), labels)
+    static = compare(phase.static, labels)
+    dynamic = compare(phase.dynamic_model(), labels)
+    return CoverageRow(len(phase.scans), scan_phase, x, y, t, tls.S, tls.S_M, static.S,
+                       static.S_M, dynamic.S, dynamic.S_M)
+
+
 def run_mission(truth: GroundTruth, out_dir: Path, config: Config, pk_sps: list,
                 total_sps: int, seed: int, progress: bool = True,
                 joy_events: list[JoyEvent] | None = None,
-                blockers: list[Blocker] = ()) -> str:
+                blockers: list[Blocker] = (), parts=None) -> str:
     """Runs a mission into out_dir (config.yaml first, then everything as it happens);
-    returns why it stopped."""
+    returns why it stopped. parts: the PK phase's division (ess.planning.division.PartMap),
+    used by NBS when planner.part_mode is sequential."""
     out_dir = Path(out_dir)
     os.makedirs(out_dir, exist_ok=True)
     save_config(config, out_dir / "config.yaml")
     mission = SimMission(truth, config, out_dir, seed, pk_sps, total_sps, joy_events,
-                         blockers, progress)
+                         blockers, progress, parts)
     try:
         return mission.run()
     finally:

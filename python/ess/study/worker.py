@@ -50,8 +50,10 @@ def execute_run(job: Job) -> dict:
     start = time.perf_counter()
     try:
         config = load_config(overrides=job.overrides)
-        reason = simulate(Path(job.truth), folder / MISSION, config,
-                          Path(job.prior) if job.prior else None, job.seed,
+        # The frontier baseline has no prior; the undisturbed world is still the twin that
+        # its objects are checked against.
+        prior = Path(job.prior) if job.prior and config.mission.planner == "ess" else None
+        reason = simulate(Path(job.truth), folder / MISSION, config, prior, job.seed,
                           use_pk=job.use_pk, progress=False)
         if job.evaluate is not None:
             _evaluate(job, folder / MISSION, config)
