@@ -148,13 +148,12 @@ def plot_coverage(rows: list[CoverageRow], path_png: str | os.PathLike, title: s
             start = i
     scans = [r.scan for r in rows]
     handles = []
-# {} is the name of the data source (`sources` of plot_coverage).
-_SERIES = (("S_tls", "{}, $S$", "tab:blue", "-", "o", 0),
-           ("SM_tls", "{}, $S_M$", "tab:blue", "--", "s", 0),
-           ("S_static", "{}, $S$", "tab:red", "-", "o", 1),
-           ("SM_static", "{}, $S_M$", "tab:red", "--", "s", 1),
-           ("S_dynamic", "LiDAR dynamic model, $S$", "tab:green", "-", "o", 2),
-           ("SM_dynamic", "LiDAR dynamic model, $S_M$", "tab:green", "--", "s", 2))
+    for name, label, color, style, marker, source in _SERIES:
+        values = [getattr(r, name) for r in rows]
+        if rows and not any(map(math.isfinite, values)) and name.endswith("_dynamic"):
+            continue  # a file from before the LiDAR's scores were recorded (or the baseline)
+        (line,) = ax.plot(scans, values, color=color, ls=style, marker=marker, ms=3.5,
+                          lw=1.4, label=label.format(*sources[source:source + 1]))
         handles.append(line)
     handles += [Patch(color=c, label=text) for phase, (c, text) in _SHADE.items()
                 if any(r.phase == phase for r in rows)]
