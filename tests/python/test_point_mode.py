@@ -15,7 +15,7 @@ from ess.sim.lidar import LidarModel
 from ess.sim.sim_robot import Blocker
 from ess.sim.simulate import simulate
 from ess.sim.tls import TlsModel
-from ess.world.reference import read_ply
+from ess.world.reference import read_ply, read_scans_ply
 
 FAST = {"planner.candidate_step_m": 1.0, "planner.candidate_offset_m": 0.5,
         "robot.inflation_radius_m": 0.4, "tls": "BLK360-0.11", "nbs.candidates": 20,
@@ -100,6 +100,14 @@ def test_one_lidar_cloud_per_scan(point_run):
     assert stop["clouds"] == stop["lidar_scans"] == len(calls["lidar"]) == len(scans)
     assert [e["clouds"] for e in scans] == list(range(1, len(scans) + 1))
     assert len(ply_points(out / "lidar.ply")) == sum(e["lidar_points"] for e in scans)
+
+
+def test_tls_points_carry_their_scan_and_object(point_run):
+    out, _, _ = point_run
+    _, ids, scan = read_scans_ply(out / "tls.ply")
+    counts = np.bincount(scan)
+    assert counts.tolist() == [e["points"] for e in scans_of(out)]  # scan k's points, in order
+    assert (ids >= 0).any()  # reference ids: which object each point lies on
 
 
 def test_mission_folder_and_both_scanners_scores(point_run, small_world):

@@ -73,7 +73,7 @@ class PointMission:
         self.rng = np.random.default_rng(seed)  # the NBS sampling's only randomness
         self.journal = Journal(self.out / "journal.jsonl")
         self.tls_model, self.lidar_model = TlsModel(config.tls), LidarModel(config.lidar)
-        self.tls_ply = PlyWriter(self.out / "tls.ply")
+        self.tls_ply = PlyWriter(self.out / "tls.ply", scans=True)
         self.lidar_ply = PlyWriter(self.out / "lidar.ply")
         self.phase = NbsPhase(point_config(config), truth.resolution, truth.floor_z,
                               truth.start_xy, self.rng)
@@ -147,8 +147,8 @@ class PointMission:
         self.lidar_scans += 1
         self.phase.add_cloud(cloud, (*lidar.origin, 0.0))
         z = truth.floor_z + self.config.tls.height_m
-        points = self.tls_model.scan(truth, (x, y, z), rng=None).points
-        self.tls_ply.append(points)
+        points, ids = self.tls_model.scan(truth, (x, y, z), rng=None)
+        self.tls_ply.append(points, ids, scan=self.scans)
         if len(points):
             self.tls_keys = np.union1d(self.tls_keys, pack_keys(coord_to_key(points, res)))
         self.scans += 1
