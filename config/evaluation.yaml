@@ -23,5 +23,8 @@ min_points: 50           # an object needs this many of its aligned surface poin
                          #   point within inlier_m, else it is "not evaluable" (never an error);
                          #   at the demo's 400 points/m² that is 0.125 m² of matched surface
 inlier_m: 0.02           # ... "within" means this close after alignment (5 × the TLS noise)
-min_observed: 0.05       # ... and at least this share of its thinned surface: a machine seen on
-                         #   one narrow strip cannot fix its 6D pose
+min_observed: 0.15       # ... and at least this share of its thinned surface: a machine seen on
+                         #   one narrow strip cannot fix its 6D pose. Measured on the demo
+                         #   mission (40 SPs, nothing moved): at 0.05, 27 of 235 evaluable
+                         #   objects slid > 5 cm (closets, pedestals under robots seen on one
+                         #   face); at 0.15, 3 of 191 (cable channels, along their length)

@@ -10,6 +10,9 @@ config:
     mode: robot        # §4.3: the Husky drives, the LiDAR scans along the way
   nbs:
     max_sps: 40        # §4.3: evaluated after 25, 30, 35 and 40 SPs (curves.csv has each)
+    gain_threshold: 1  # §4.3 gathered all 40 SPs; the default 300 ends the NBS phase after
+                       #   19–23 SPs in the fence-free hall (measured), so only a scan that
+                       #   adds nothing new ends it here
   planner:             # Table 4.6:
     parts: 1           #   model division: None
     first: start       #   first SP: fixed (the starting position)

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 #include "ess/parallel.hpp"
 #include "ess/xy_buckets.hpp"
@@ -40,7 +41,10 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr finiteCloud(const PointsFRef& cloud) {
 }  // namespace
 
 void nearestDistances(const PointsFRef& queries, const PointsFRef& cloud, float* out,
-                      int threads) {
+                      int threads, float max_distance) {
+  if (!(max_distance > 0)) throw std::invalid_argument("max_distance must be > 0");
+  const bool bounded = std::isfinite(max_distance);
+  const float kInf = std::numeric_limits<float>::infinity();
   const Eigen::Index n = queries.rows();
   const float kNaN = std::numeric_limits<float>::quiet_NaN();
   const auto points = finiteCloud(cloud);
@@ -68,16 +72,22 @@ void nearestDistances(const PointsFRef& queries, const PointsFRef& cloud, float*
     for (int64_t c = 0; c < order.cellCount(); ++c)
       for (int64_t s = order.start(c); s < order.start(c + 1); ++s) {
         const float* q = queries.row(index[s]).data();
-        tree.nearestKSearch(pcl::PointXYZ(q[0], q[1], q[2]), 1, nearest, sq);
-        out[index[s]] = std::sqrt(sq[0]);
+        const pcl::PointXYZ p(q[0], q[1], q[2]);
+        if (!bounded) {
+          tree.nearestKSearch(p, 1, nearest, sq);
+          out[index[s]] = std::sqrt(sq[0]);
+        } else {  // FLANN keeps the closest max_nn (1) points within the radius
+          const int found = tree.radiusSearch(p, max_distance, nearest, sq, 1);
+          out[index[s]] = found > 0 ? std::sqrt(sq[0]) : kInf;
+        }
       }
   }
 }
 
 std::vector<float> nearestDistances(const PointsFRef& queries, const PointsFRef& cloud,
-                                    int threads) {
+                                    int threads, float max_distance) {
   std::vector<float> out(size_t(queries.rows()));
-  nearestDistances(queries, cloud, out.data(), threads);
+  nearestDistances(queries, cloud, out.data(), threads, max_distance);
   return out;
 }
 

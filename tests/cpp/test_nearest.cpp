@@ -37,6 +37,27 @@ TEST(NearestDistances, MatchBruteForce) {
     EXPECT_NEAR(d[i], bruteForce(cloud, queries.row(i)), 1e-5f * (1.0f + d[i])) << "query " << i;
 }
 
+TEST(NearestDistances, BoundedSearchIsTheNearestWithinTheRadiusElseInfinity) {
+  std::mt19937 rng(11);
+  const ess::PointsF cloud = randomPoints(3000, rng);
+  ess::PointsF queries(600, 3);
+  queries << randomPoints(400, rng), randomPoints(200, rng, -20.0f, 20.0f);
+  const float radius = 0.4f;
+  const std::vector<float> d = ess::nearestDistances(queries, cloud, 2, radius);
+  int inside = 0;
+  for (int i = 0; i < queries.rows(); ++i) {
+    const float truth = bruteForce(cloud, queries.row(i));
+    if (truth < radius * 0.999f) {
+      ++inside;
+      EXPECT_NEAR(d[i], truth, 1e-5f * (1.0f + truth)) << "query " << i;
+    } else if (truth > radius * 1.001f) {
+      EXPECT_TRUE(std::isinf(d[i])) << "query " << i;
+    }
+  }
+  EXPECT_GT(inside, 100);  // about half the queries inside the box have one that close
+  EXPECT_THROW(ess::nearestDistances(queries, cloud, 1, 0.0f), std::invalid_argument);
+}
+
 TEST(NearestDistances, SameOnOneAndTwoThreads) {
   std::mt19937 rng(11);
   const ess::PointsF cloud = randomPoints(20000, rng);

@@ -24,7 +24,8 @@ HISTOGRAM_BINS = 40
 
 @dataclass(frozen=True)
 class Density:
-    distances: np.ndarray  # (N,) float32, one per reference point (inf: nothing gathered)
+    distances: np.ndarray  # (N,) float32, one per reference point (inf: nothing gathered
+    #   within the search radius, evaluation.density_max_m)
     ids: np.ndarray  # (N,) int32 object id of each reference point (< 0: the shell)
 
     def percentiles(self, objects_only: bool = False) -> dict:
@@ -56,15 +57,16 @@ class Density:
         return out
 
 
-def density(reference: np.ndarray, ids: np.ndarray, gathered: np.ndarray,
+def density(reference: np.ndarray, ids: np.ndarray, gathered: np.ndarray, max_m: float,
             threads: int = 0) -> Density:
-    """Nearest-gathered-point distance of every reference point (PCL kd-tree in the core)."""
-    return Density(nearest_distances(reference, gathered, threads=threads),
+    """Nearest-gathered-point distance of every reference point (PCL kd-tree in the core);
+    +inf where none is within max_m (evaluation.density_max_m: farther is "not gathered")."""
+    return Density(nearest_distances(reference, gathered, threads=threads, max_distance=max_m),
                    np.asarray(ids, np.int32))
 
 
 def cumulative_density(reference: np.ndarray, ids: np.ndarray, groups: list[np.ndarray],
-                       threads: int = 0) -> list[Density]:
+                       max_m: float, threads: int = 0) -> list[Density]:
     """Density after each group of gathered points is added (groups[0], groups[0..1], ...).
 
     The distance to a union is the minimum of the distances to its parts, so each group's
@@ -72,7 +74,7 @@ def cumulative_density(reference: np.ndarray, ids: np.ndarray, groups: list[np.n
     tree over all points, not four."""
     out, best = [], None
     for g in groups:
-        d = nearest_distances(reference, g, threads=threads)
+        d = nearest_distances(reference, g, threads=threads, max_distance=max_m)
         best = d if best is None else np.minimum(best, d)
         out.append(Density(best, np.asarray(ids, np.int32)))
     return out

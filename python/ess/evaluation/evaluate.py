@@ -105,7 +105,8 @@ def evaluate_mission(mission_dir, truth_dir, twin_dir=None, after=None, out_dir=
         truth = load_truth(truth_dir / "truth.npz")
         bar.update()
         bar.set_postfix_str("density")
-        dens = cumulative_density(truth_pts, truth_ids, gathered.groups(ks), threads)
+        dens = cumulative_density(truth_pts, truth_ids, gathered.groups(ks), cfg.density_max_m,
+                                  threads)
         bar.update(len(ks))
         steps, pose = [], None
         for k, d in zip(ks, dens):
@@ -179,7 +180,7 @@ def evaluate_cloud(cloud_path, twin_dir, out_dir, config: Config | None = None,
         points = np.ascontiguousarray(cloud.points, np.float32)
         objs, ref, ids = _world(twin_dir, "twin")
         bar.update()
-        dens = density(ref, ids, points, threads)
+        dens = density(ref, ids, points, cfg.density_max_m, threads)
         bar.update()
         pose = object_pose_errors(objs, ref, ids, points, cfg, threads)
         bar.update()

@@ -85,7 +85,8 @@ def object_pose_errors(objects: WorldObjects, ref_points: np.ndarray, ref_ids: n
     rel = source.astype(np.float64) - origins[k_of]
     moved = (np.einsum("kij,kj->ki", transforms[k_of, :3, :3], rel) + origins[k_of]
              + transforms[k_of, :3, 3])
-    d = nearest_distances(moved.astype(np.float32), gathered, threads=threads)
+    d = nearest_distances(moved.astype(np.float32), gathered, threads=threads,
+                          max_distance=cfg.inlier_m)
     inliers = np.bincount(k_of[d <= cfg.inlier_m], minlength=len(objects))[:len(objects)]
     surface = np.diff(offsets)
     with np.errstate(invalid="ignore", divide="ignore"):

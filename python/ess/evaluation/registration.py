@@ -6,6 +6,8 @@ Thin wrappers over ``ess._core``: they check shapes, hand the core C-contiguous 
 
 from __future__ import annotations
 
+import math
+
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -22,16 +24,19 @@ def as_cloud(points, name: str = "points") -> np.ndarray:
     return arr
 
 
-def nearest_distances(queries, cloud, threads: int = 0) -> np.ndarray:
+def nearest_distances(queries, cloud, threads: int = 0,
+                      max_distance: float = math.inf) -> np.ndarray:
     """(N,) float32: the distance from each query (N,3) to its nearest point of cloud (M,3).
 
     Exact search in a PCL k-d tree built once over the cloud (~40 B per cloud point); the
     queries (at most 2^32 - 2) run on `threads` threads (0: all) in a spatial order.
     Non-finite cloud points are skipped; an empty cloud gives +inf, a non-finite query NaN.
-    Both are used as float32.
+    Both are used as float32. max_distance: a query without a point this close gets +inf,
+    and the search stays inside that radius — far faster when most queries are far from the
+    cloud (a mission's first scans cover little of the hall).
     """
     return _core.nearest_distances(as_cloud(queries, "queries"), as_cloud(cloud, "cloud"),
-                                   int(threads))
+                                   int(threads), float(max_distance))
 
 
 @dataclass(frozen=True)
