@@ -317,3 +317,22 @@ def test_plots_follow_the_factors(tmp_path):
                                                "curves.png"]
     assert all(p.stat().st_size > 10_000 for p in written)
     assert not math.isnan(sum(r["SM_tls"] for r in table.rows))
+
+
+def test_a_study_that_evaluates_writes_evaluation_csv(tmp_path):
+    """evaluate: {after: [1]}: each mission scored (Table 4.7's rows) into evaluation.csv."""
+    spec = {"axes": {"disturbance": ["thesis9"]}, "evaluate": {"after": [1]},
+            "density": 200, "config": {**TINY, "nbs": {**TINY["nbs"], "max_sps": 3}}}
+    summary = run_study(load_study(write_study(tmp_path, **spec)), tmp_path / "out",
+                        progress=False)
+    assert not summary.failed
+    rows = read_csv(tmp_path / "out" / "evaluation.csv")
+    run = next((tmp_path / "out" / "runs").iterdir())
+    result = json.loads((run / "mission" / "evaluation" / "evaluation.json").read_text())
+    assert result["twin"] != result["truth"]  # checked against the undisturbed prior
+    assert {r["scans"] for r in rows} == {"1", str(result["gathered"]["scans"])}
+    assert {r["border_m"] for r in rows} == {"none", "0.01", "0.02", "0.05"}
+    last = [r for r in rows if r["scans"] == str(result["gathered"]["scans"])
+            and r["border_m"] == "none" and r["threshold_m"] == "0.05"]
+    c = result["classification"]["none"]["0.05"]
+    assert [(int(r["tn"]), int(r["tp"])) for r in last] == [(c["tn"], c["tp"])]
