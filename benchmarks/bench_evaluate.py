@@ -52,8 +52,6 @@ def main() -> None:
     parser.add_argument("--truth", type=Path)
     args = parser.parse_args()
     import numpy as np
-    from scipy.spatial import cKDTree
-
     from ess.config import load_config
     from ess.evaluation.evaluate import evaluate_mission
     from ess.evaluation.gathered import load_gathered
@@ -61,6 +59,7 @@ def main() -> None:
     from ess.evaluation.pose_error import object_pose_errors
     from ess.evaluation.registration import nearest_distances
     from ess.world.reference import read_ply
+    from scipy.spatial import cKDTree
 
     truth, mission = ((args.truth, args.mission) if args.mission else demo_mission())
     cfg = load_config()

@@ -7,7 +7,6 @@ Thin wrappers over ``ess._core``: they check shapes, hand the core C-contiguous 
 from __future__ import annotations
 
 import math
-
 from collections.abc import Sequence
 from dataclasses import dataclass
 

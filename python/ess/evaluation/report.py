@@ -6,7 +6,6 @@ import csv
 import math
 from pathlib import Path
 
-
 from ess.evaluation.classification import detected, truly_shifted
 from ess.evaluation.objects import WorldObjects
 from ess.evaluation.pose_error import PoseErrors
