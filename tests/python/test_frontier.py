@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+from ess.evaluation.localisation import read_localisation
 import pytest
 from ess.cli import main
 from ess.config import load_config
@@ -137,7 +138,7 @@ def test_planner_stops_on_the_time_budget_and_after_failures(room):
 
 # --- whole missions --------------------------------------------------------------------------
 FILES = ("config.yaml", "journal.jsonl", "dynamic.bt", "trajectory.csv", "coverage.csv",
-         "coverage.png", "mission.png", "lidar.ply", "gathered.ply")
+         "coverage.png", "mission.png", "lidar.ply", "gathered.ply", "localisation.csv")
 
 
 def test_mission_explores_and_writes_its_folder(halves, tmp_path):
@@ -166,6 +167,8 @@ def test_mission_explores_and_writes_its_folder(halves, tmp_path):
     points, ids = read_ply(out / "gathered.ply")
     lidar, _ = read_ply(out / "lidar.ply")
     assert len(points) > len(lidar) > 10_000
+    loc = read_localisation(out / "localisation.csv")  # one row per cloud, in time order
+    assert len(loc.t) >= 10 and (np.diff(loc.t) >= 0).all() and np.abs(loc.error).max() == 0
     keys = np.unique(np.floor(points / 0.02).astype(np.int64), axis=0)
     assert len(keys) > 0.999 * len(points)  # one per voxel (but for float32 rounding)
     assert (ids >= 0).sum() > 1000  # points on the objects carry their row of objects.csv

@@ -38,7 +38,7 @@ from ess.evaluation.coverage import CoverageRow, append_row, plot_coverage, read
 from ess.evaluation.similarity import compare, compare_points
 from ess.journal import Journal, read_journal
 from ess.keys import centre, coord_to_key, pack_keys, unpack_keys
-from ess.mission_files import write_trajectory
+from ess.mission_files import write_localisation, write_trajectory
 from ess.planning.frontier import FrontierPlanner
 from ess.pointcloud import downsample
 from ess.sim.clouds import PlyWriter
@@ -67,6 +67,7 @@ class FrontierMission:
                                    "ESS frontier mission: LiDAR clouds, one point per map voxel")
         self.gathered = VoxelCloud(config.frontier.gathered_voxel_m)
         self.trajectory = [(0.0, *self.body.pose)]
+        self.localisation: list[tuple] = []  # as SimRobot's: true and believed per cloud
         self.believed = self.body.estimate(np.r_[self.body.pose, 0.0][None])[0, :3]
         self.reached = 0
         self._scored = -1  # reached goals at the last coverage row (row 0: at the start)
@@ -85,6 +86,10 @@ class FrontierMission:
             self._new_keys.append(pack_keys(coord_to_key(thin, self.truth.resolution)))
         self.planner.add_cloud(thin, np.r_[scan.origin, believed[2]])
         self.believed = np.asarray(believed[:3], np.float64)
+        z = float(scan.origin[2])  # no localisation error in z in the simulation
+        t = float(true_pose[3]) if len(true_pose) > 3 else self.body.t  # drive rows: x y yaw t
+        self.localisation.append((t, *true_pose[:2], z, true_pose[2], *believed[:2], z,
+                                  believed[2]))
 
     # --- the loop --------------------------------------------------------------------------
     def run(self) -> str:
@@ -173,6 +178,7 @@ class FrontierMission:
             raise
         gathered.close()
         write_trajectory(self.trajectory, self.out / "trajectory.csv")
+        write_localisation(self.localisation, self.out / "localisation.csv")
         csv = self.out / "coverage.csv"
         rows = read_rows(csv) if csv.is_file() else []
         plot_coverage(rows, self.out / "coverage.png",
