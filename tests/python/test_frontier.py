@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+from ess.evaluation.evaluate import evaluate_mission
 from ess.evaluation.localisation import read_localisation
 import pytest
 from ess.cli import main
@@ -169,6 +170,12 @@ def test_mission_explores_and_writes_its_folder(halves, tmp_path):
     assert len(points) > len(lidar) > 10_000
     loc = read_localisation(out / "localisation.csv")  # one row per cloud, in time order
     assert len(loc.t) >= 10 and (np.diff(loc.t) >= 0).all() and np.abs(loc.error).max() == 0
+    # ess evaluate scores the baseline by its gathered cloud, as it scores an ESS mission
+    result = evaluate_mission(out, halves, progress=False)
+    assert result["gathered"]["file"] == "gathered.ply" and result["gathered"]["scans"] == 0
+    assert result["similarity"]["gathered"]["S_M"] == pytest.approx(rows[-1].SM_tls, abs=2e-3)
+    assert result["density"]["objects"]["p50"] < 0.2  # the LiDAR saw the objects
+    assert (out / "evaluation" / "objects.csv").is_file()
     keys = np.unique(np.floor(points / 0.02).astype(np.int64), axis=0)
     assert len(keys) > 0.999 * len(points)  # one per voxel (but for float32 rounding)
     assert (ids >= 0).sum() > 1000  # points on the objects carry their row of objects.csv

@@ -32,9 +32,10 @@ class Density:
         d = self.distances[self.ids >= 0] if objects_only else self.distances
         if not len(d):
             return {}
-        finite = np.where(np.isfinite(d), d, np.float32(np.inf))
-        return {f"p{p}": float(np.percentile(finite, p)) for p in PERCENTILES} | {
-            "points": int(len(d))}
+        # No interpolation: a percentile among the "not gathered" (inf) is inf, not NaN.
+        return {f"p{p}": float(np.percentile(d, p, method="inverted_cdf"))
+                for p in PERCENTILES} | {"points": int(len(d)),
+                                         "within_max": float(np.mean(np.isfinite(d)))}
 
     def histogram(self, max_m: float, objects_only: bool = True) -> dict:
         """Counts in HISTOGRAM_BINS bins over [0, max_m], plus those farther (or nothing)."""
