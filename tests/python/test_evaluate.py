@@ -141,3 +141,12 @@ def test_the_localisation_error_is_the_configured_noise(scene):
     loc = read_localisation(scene[2] / "localisation.csv")
     assert len(loc.t) > 5
     assert np.abs(loc.error).max() == 0.0  # FAST has no pose noise
+
+
+def test_a_corrupt_cloud_is_one_line_and_exit_2(scene, tmp_path, capsys):
+    (tmp_path / "scans.e57").write_bytes(b"not an e57 file")
+    code = main(["evaluate", "--cloud", str(tmp_path / "scans.e57"), "--twin", str(scene[0]),
+                 "-o", str(tmp_path / "e")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "scans.e57" in err[0]
+    assert not (tmp_path / "e").exists()

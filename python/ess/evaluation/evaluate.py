@@ -173,11 +173,11 @@ def evaluate_cloud(cloud_path, twin_dir, out_dir, config: Config | None = None,
     cfg = (config or load_config()).evaluation
     twin_dir = Path(twin_dir)
     _check_world(twin_dir, "twin")
+    cloud = read_cloud(cloud_path)  # first: a bad file is one message, before any bar
+    points = np.ascontiguousarray(cloud.points, np.float32)
     bar = tqdm(total=4, desc="evaluate", unit="step", file=sys.stderr, disable=not progress,
                leave=False)
     try:
-        cloud = read_cloud(cloud_path)
-        points = np.ascontiguousarray(cloud.points, np.float32)
         objs, ref, ids = _world(twin_dir, "twin")
         bar.update()
         dens = density(ref, ids, points, cfg.density_max_m, threads)
