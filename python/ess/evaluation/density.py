@@ -112,18 +112,18 @@ def plot_density(points: np.ndarray, dens: Density, path_png, cell_m: float, max
                        cmap=cmap, norm=norm, interpolation="nearest")
         fig.colorbar(im, ax=ax, label="distance to the nearest gathered point [m]",
                      shrink=0.8)
-        clipped = np.minimum(d[np.isfinite(d)], max_m)
+        clipped = np.minimum(d[~np.isnan(d)], max_m)  # not gathered (inf): the top bin
         counts, edges = np.histogram(clipped, bins=HISTOGRAM_BINS, range=(0.0, max_m))
         centres = (edges[:-1] + edges[1:]) / 2
         hist.barh(centres, counts, height=edges[1] - edges[0],
                   color=cmap(norm(centres)), edgecolor="none")
         hist.set_ylim(0.0, max_m)
+        hist.set_xscale("log")  # the gathered surfaces pile up in the first bins
     ax.set_aspect("equal")
     ax.set_xlabel("X position [m]")
     ax.set_ylabel("Y position [m]")
-    ax.set_title(title or "Gathered point cloud density")
+    ax.set_title(title or "Gathered point cloud density", fontsize="medium")
     hist.set_xlabel("reference points")
     hist.set_ylabel(f"distance [m] (≥ {max_m:g} m: in the top bin)")
-    hist.ticklabel_format(axis="x", style="sci", scilimits=(0, 3))
     with atomic_path(path_png) as tmp:
         fig.savefig(tmp, format="png")
