@@ -61,10 +61,6 @@ def _sources(objects: WorldObjects, points, ids, voxel: float):
     return source, offsets
 
 
-def _field(result, name):
-    return result[name] if isinstance(result, dict) else getattr(result, name)
-
-
 def object_pose_errors(objects: WorldObjects, ref_points: np.ndarray, ref_ids: np.ndarray,
                        gathered: np.ndarray, cfg: EvaluationConfig,
                        threads: int = 0) -> PoseErrors:
@@ -78,8 +74,7 @@ def object_pose_errors(objects: WorldObjects, ref_points: np.ndarray, ref_ids: n
                            max_iterations=cfg.icp_max_iterations,
                            min_target_points=cfg.min_points,
                            max_target_points=cfg.max_target_points, threads=threads)
-    transforms = np.asarray(_field(result, "transforms"), np.float64)
-    converged = np.asarray(_field(result, "converged"), bool)
+    transforms = result.transforms
     # The aligned surface: each source point moved by its object's transform (about origin).
     k_of = np.repeat(np.arange(len(objects)), np.diff(offsets))
     rel = source.astype(np.float64) - origins[k_of]
@@ -88,12 +83,10 @@ def object_pose_errors(objects: WorldObjects, ref_points: np.ndarray, ref_ids: n
     d = nearest_distances(moved.astype(np.float32), gathered, threads=threads,
                           max_distance=cfg.inlier_m)
     inliers = np.bincount(k_of[d <= cfg.inlier_m], minlength=len(objects))[:len(objects)]
-    surface = np.diff(offsets)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        observed = np.where(surface > 0, inliers / np.maximum(surface, 1), 0.0)
-    evaluable = converged & (inliers >= cfg.min_points) & (observed >= cfg.min_observed)
     errors = pose_errors(transforms)
-    errors[~evaluable] = math.nan
-    return PoseErrors(errors, np.asarray(_field(result, "fitness"), np.float64),
-                      np.asarray(_field(result, "target_points"), np.int64), surface,
-                      inliers.astype(np.int64), evaluable)
+    out = PoseErrors(errors, result.fitness, result.target_points, np.diff(offsets),
+                     inliers.astype(np.int64), np.zeros(len(objects), bool))
+    out.evaluable[:] = (result.converged & (out.inliers >= cfg.min_points)
+                        & (out.observed >= cfg.min_observed))  # observed: one definition
+    errors[~out.evaluable] = math.nan
+    return out
