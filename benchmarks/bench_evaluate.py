@@ -1,7 +1,8 @@
 """`ess evaluate` of a 40-SP mission on the sample hall (issue 10: under 2 minutes on 2 cores),
-scored after 25, 30, 35 and 40 scans as Table 4.7 does, with two references in the same run:
-the density's nearest-neighbour search (the core's PCL kd-tree against scipy's cKDTree on all
-cores) and the per-object ICP on all cores against one thread.
+then again scored after 25, 30, 35 and 40 scans as Table 4.7 does (four ICP passes: reported,
+no target), with two references in the same run: the density's nearest-neighbour search (the
+core's PCL kd-tree against scipy's cKDTree on all cores) and the per-object ICP on all cores
+against one thread.
 
     python benchmarks/bench_evaluate.py [--json PATH] [--mission DIR --truth WORLD]
 
@@ -64,9 +65,12 @@ def main() -> None:
     truth, mission = ((args.truth, args.mission) if args.mission else demo_mission())
     cfg = load_config()
     t0 = time.perf_counter()
-    result = evaluate_mission(mission, truth, after=[25, 30, 35, 40],
-                              out_dir=CACHE / "evaluation_40", config=cfg)
+    result = evaluate_mission(mission, truth, out_dir=CACHE / "evaluation_40", config=cfg)
     total = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    evaluate_mission(mission, truth, after=[25, 30, 35, 40], out_dir=CACHE / "evaluation_after",
+                     config=cfg)
+    total_after = time.perf_counter() - t0
 
     gathered = load_gathered(mission)
     ref, ids = read_ply(truth / "reference.ply")
@@ -85,6 +89,7 @@ def main() -> None:
         times[threads] = time.perf_counter() - t0
     figures = {
         "evaluate_s": round(total, 1), "target_s": TARGET_S,
+        "evaluate_after_25_30_35_40_s": round(total_after, 1),
         "gathered_points": len(gathered.points), "reference_points": len(ref),
         "objects": len(objs), "evaluable": result["objects"]["evaluable"],
         "density_core_s": round(t_ours, 2), "density_scipy_s": round(t_scipy, 2),
@@ -94,9 +99,10 @@ def main() -> None:
         "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
     }
     print(f"ess evaluate, 40-SP mission ({figures['gathered_points']:,} gathered points, "
-          f"{figures['reference_points']:,} reference points, {len(objs)} objects), after "
-          f"25/30/35/40 scans: {total:.1f} s (target < {TARGET_S:.0f} s: "
+          f"{figures['reference_points']:,} reference points, {len(objs)} objects): "
+          f"{total:.1f} s (target < {TARGET_S:.0f} s: "
           f"{'met' if total < TARGET_S else 'NOT met'})")
+    print(f"  with --after 25,30,35,40 (four ICP passes): {total_after:.1f} s")
     print(f"  density kd-tree: core {t_ours:.2f} s vs scipy cKDTree {t_scipy:.2f} s "
           f"(x{figures['density_speedup']}), max difference {agree:.2e} m")
     print(f"  ICP of all objects: all cores {times[0]:.1f} s vs 1 thread {times[1]:.1f} s "

@@ -12,3 +12,10 @@ min_progress_cells: 10    # a goal reached with fewer than 10 newly known cells 
 max_failures: 5           # five goals in a row the navigation gives up on: the map and the
                           #   hall disagree, stop rather than burn the budget
 gathered_voxel_m: 0.02    # §4.1: the fine global map had ≈ 2 cm between points
+volumetric: true          # once no 2D frontier is left, explore 3D frontiers until the time
+                          #   budget is spent (equal time with ESS); false: stop there
+min_cluster_voxels: 20    # 20 voxels of 0.1 m: smaller 3D clusters are LiDAR noise on
+                          #   surfaces, not unseen volume
+view_band_m: 4.0          # a 3D target is looked at from up to 4 m beyond the least distance
+                          #   that puts it in the LiDAR's vertical field of view: closer
+                          #   views are denser (0.7° at 4 m ≈ 5 cm)

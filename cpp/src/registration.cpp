@@ -56,6 +56,7 @@ void check(const PointsFRef& source, const std::vector<int64_t>& offsets,
   if (p.max_target_points < std::max<int64_t>(p.min_target_points, 1))
     fail("max_target_points must be >= max(min_target_points, 1)");
   if (p.max_source_points < 1) fail("max_source_points must be >= 1");
+  if (!(p.inlier_m > 0) || !std::isfinite(p.inlier_m)) fail("inlier_m must be finite and > 0");
 }
 
 // Mixed into the object's seed so that its source sample is not drawn like its crop's.
@@ -79,6 +80,7 @@ struct Fit {
   Eigen::Matrix4d transform;
   double fitness;
   bool converged;
+  int64_t inliers;
 };
 
 // Object k (source rows b..e-1, origin o) aligned to the crop `idx`, which is thinned in place.
@@ -122,7 +124,21 @@ Fit alignOne(int64_t k, const PointsFRef& source, int64_t b, int64_t e, const Ei
   const double d = p.correspondence_schedule_m.back();
   const double f = icp.getFitnessScore(d * d);
   const double kInf = std::numeric_limits<double>::infinity();
-  return {t.cast<double>(), f == std::numeric_limits<double>::max() ? kInf : f, converged};
+  // Inliers over all the object's points, on the k-d tree ICP built for the crop.
+  const auto tree = icp.getSearchMethodTarget();
+  const float r2 = float(p.inlier_m * p.inlier_m);
+  std::vector<int> nn(1);
+  std::vector<float> nn_d2(1);
+  int64_t inliers = 0;
+  for (int64_t j = b; j < e; ++j) {
+    const float* q = source.row(j).data();
+    const Eigen::Vector4f c(float(q[0] - o.x()), float(q[1] - o.y()), float(q[2] - o.z()), 1.f);
+    const Eigen::Vector4f m = t * c;
+    pcl::PointXYZ pt(m.x(), m.y(), m.z());
+    if (tree->nearestKSearch(pt, 1, nn, nn_d2) > 0 && nn_d2[0] <= r2) ++inliers;
+  }
+  return {t.cast<double>(), f == std::numeric_limits<double>::max() ? kInf : f, converged,
+          inliers};
 }
 
 }  // namespace
@@ -136,6 +152,7 @@ AlignResult alignObjects(const PointsFRef& source, const std::vector<int64_t>& o
   r.transforms.assign(k, Eigen::Matrix4d::Identity());
   r.fitness.assign(k, std::numeric_limits<double>::quiet_NaN());
   r.target_points.assign(k, 0);
+  r.inliers.assign(k, 0);
   // std::vector<bool> packs bits: threads must not write neighbouring objects' flags into it.
   std::vector<char> converged(k, 0);
   if (k == 0) return r;
@@ -155,6 +172,7 @@ AlignResult alignObjects(const PointsFRef& source, const std::vector<int64_t>& o
     r.transforms[i] = fit.transform;
     r.fitness[i] = fit.fitness;
     converged[i] = fit.converged;
+    r.inliers[i] = fit.inliers;
   }
   r.converged.assign(converged.begin(), converged.end());
   return r;

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -113,6 +114,37 @@ TEST(AlignObjects, NeighboursInTheCropDoNotDragAnObject) {
   expectPose(r, 1, Vec3::Zero(), 0.0);
 }
 
+TEST(AlignObjects, InliersCountTheObjectPointsSeenWhereICPPutThem) {
+  // The cabinet seen only on its top: its sides' points mostly have no gathered point near.
+  const std::vector<Vec3> ref = boxSurface(kLo, kHi, 2500, 1);
+  std::vector<Vec3> seen;
+  for (const Vec3& q : boxSurface(kLo, kHi, 2500, 2))
+    if (q.z() > kHi.z() - 1e-9) seen.push_back(q);
+  append(seen, floorPatch(Vec3(0, 0, 0), Vec3(6, 4, 0), 0.05));
+  ess::Points origins(1, 3);
+  origins.row(0) = kPivot.transpose();
+  ess::AlignParams p;
+  p.correspondence_schedule_m = {0.03};
+  const ess::AlignResult r = ess::alignObjects(toCloud(ref), {0, int64_t(ref.size())}, origins,
+                                               toCloud(seen), p);
+  // Brute force: the reference moved by the result, each point's nearest gathered point.
+  const Eigen::Matrix4d& m = r.transforms[0];
+  int64_t want = 0;
+  for (const Vec3& q : ref) {
+    const Vec3 a = m.block<3, 3>(0, 0) * (q - kPivot) + kPivot + m.block<3, 1>(0, 3);
+    double best = 1e9;
+    for (const Vec3& g : seen) best = std::min(best, (a - g).squaredNorm());
+    want += best <= 0.02 * 0.02;
+  }
+  EXPECT_NEAR(double(r.inliers[0]), double(want), 3.0);  // float rounding at the 2 cm edge
+  EXPECT_GT(r.inliers[0], int64_t(ref.size()) / 10);      // the top is seen ...
+  EXPECT_LT(r.inliers[0], int64_t(ref.size()) / 2);       // ... the sides are not
+  p.inlier_m = 1.0;  // every point is within a metre of the crop
+  EXPECT_EQ(ess::alignObjects(toCloud(ref), {0, int64_t(ref.size())}, origins, toCloud(seen), p)
+                .inliers[0],
+            int64_t(ref.size()));
+}
+
 TEST(AlignObjects, TooFewTargetPointsIsNotAligned) {
   const std::vector<Vec3> ref = boxSurface(kLo, kHi, 400, 1);
   std::vector<Vec3> seen(10, kPivot + Vec3(0, 0, 0.5));
@@ -125,6 +157,7 @@ TEST(AlignObjects, TooFewTargetPointsIsNotAligned) {
   EXPECT_EQ(r.target_points[0], 10);
   EXPECT_TRUE(r.transforms[0].isIdentity());
   EXPECT_TRUE(std::isnan(r.fitness[0]));
+  EXPECT_EQ(r.inliers[0], 0);
 }
 
 TEST(AlignObjects, EmptySourceIsNotAligned) {
@@ -227,6 +260,9 @@ TEST(AlignObjects, MalformedInputThrows) {
   EXPECT_THROW(ess::alignObjects(src, {0, n}, origins, src, p), std::invalid_argument);
   p = ok;
   p.max_target_points = 10;
+  EXPECT_THROW(ess::alignObjects(src, {0, n}, origins, src, p), std::invalid_argument);
+  p = ok;
+  p.inlier_m = 0;
   EXPECT_THROW(ess::alignObjects(src, {0, n}, origins, src, p), std::invalid_argument);
   ess::PointsF bad = src;
   bad(3, 1) = std::numeric_limits<float>::quiet_NaN();

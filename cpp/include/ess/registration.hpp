@@ -28,6 +28,9 @@ struct AlignParams {
   // cost grows with the source, while 20 000 points pin a cabinet-sized object to well under a
   // millimetre. The fitness is over the kept points.
   int64_t max_source_points = 20000;
+  // A source point is an inlier when, aligned, it has a crop point within this (> 0): the
+  // evidence that the object was seen where ICP put it. Counted over all its source points.
+  double inlier_m = 0.02;
   int threads = 0;  // <= 0: all
 };
 
@@ -40,6 +43,10 @@ struct AlignResult {
   // NaN when not aligned, +inf when no aligned point has a target point that close.
   std::vector<double> fitness;
   std::vector<int64_t> target_points;  // finite target points in the crop, before thinning
+  // Source points (all of the object's, not only the thinned sample) that, aligned, have a
+  // point of the (thinned) crop within inlier_m; 0 when not aligned. Counted on the crop's
+  // own k-d tree, so no search over the whole gathered cloud is needed.
+  std::vector<int64_t> inliers;
   std::vector<bool> converged;         // every stage converged (PCL's hasConverged)
 };
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from ess.config import EvaluationConfig
 from ess.evaluation.objects import WorldObjects, object_points
-from ess.evaluation.registration import align_objects, nearest_distances, pose_errors
+from ess.evaluation.registration import align_objects, pose_errors
 from ess.pointcloud import downsample
 
 ERROR_NAMES = ("dx", "dy", "dz", "droll", "dpitch", "dyaw")
@@ -73,19 +73,12 @@ def object_pose_errors(objects: WorldObjects, ref_points: np.ndarray, ref_ids: n
                            crop_margin_m=cfg.crop_margin_m, schedule_m=schedule,
                            max_iterations=cfg.icp_max_iterations,
                            min_target_points=cfg.min_points,
-                           max_target_points=cfg.max_target_points, threads=threads)
+                           max_target_points=cfg.max_target_points,
+                           inlier_m=cfg.inlier_m, threads=threads)
     transforms = result.transforms
-    # The aligned surface: each source point moved by its object's transform (about origin).
-    k_of = np.repeat(np.arange(len(objects)), np.diff(offsets))
-    rel = source.astype(np.float64) - origins[k_of]
-    moved = (np.einsum("kij,kj->ki", transforms[k_of, :3, :3], rel) + origins[k_of]
-             + transforms[k_of, :3, 3])
-    d = nearest_distances(moved.astype(np.float32), gathered, threads=threads,
-                          max_distance=cfg.inlier_m)
-    inliers = np.bincount(k_of[d <= cfg.inlier_m], minlength=len(objects))[:len(objects)]
     errors = pose_errors(transforms)
     out = PoseErrors(errors, result.fitness, result.target_points, np.diff(offsets),
-                     inliers.astype(np.int64), np.zeros(len(objects), bool))
+                     result.inliers, np.zeros(len(objects), bool))
     out.evaluable[:] = (result.converged & (out.inliers >= cfg.min_points)
                         & (out.observed >= cfg.min_observed))  # observed: one definition
     errors[~out.evaluable] = math.nan

@@ -45,6 +45,7 @@ class Alignment:
     transforms: np.ndarray  # (K,4,4) about the origin o: p -> R (p - o) + o + t
     fitness: np.ndarray  # (K,) mean squared distance (m²) within the last stage's distance
     target_points: np.ndarray  # (K,) int64: finite target points in the crop, before thinning
+    inliers: np.ndarray  # (K,) int64: source points with a crop point within inlier_m, aligned
     converged: np.ndarray  # (K,) bool: aligned and every ICP stage converged
 
     def pose_errors(self) -> np.ndarray:
@@ -56,7 +57,7 @@ def align_objects(source, offsets, origins, target, *, crop_margin_m: float = 0.
                   schedule_m: Sequence[float] = (0.5, 0.1, 0.03), max_iterations: int = 50,
                   transformation_epsilon: float = 1e-8, min_target_points: int = 50,
                   max_target_points: int = 200_000, max_source_points: int = 20_000,
-                  threads: int = 0) -> Alignment:
+                  inlier_m: float = 0.02, threads: int = 0) -> Alignment:
     """Aligns each object's reference points into the gathered cloud with PCL's ICP.
 
     source (N,3): all objects' reference points at their digital-twin poses, grouped by object;
@@ -71,7 +72,9 @@ def align_objects(source, offsets, origins, target, *, crop_margin_m: float = 0.
     points, and an object with more than max_source_points, is thinned by a random sample
     seeded by the object's index (reproducible, and the same on any thread count). An object
     with an empty source or fewer than min_target_points crop points is not aligned: identity
-    transform, NaN fitness, converged False.
+    transform, NaN fitness, converged False, no inliers. The inliers are the object's source
+    points (all of them) that, aligned, have a point of the (thinned) crop within inlier_m,
+    found on the crop's own k-d tree.
     """
     source = as_cloud(source, "source")
     target = as_cloud(target, "target")
@@ -93,7 +96,8 @@ def align_objects(source, offsets, origins, target, *, crop_margin_m: float = 0.
                               transformation_epsilon=float(transformation_epsilon),
                               min_target_points=int(min_target_points),
                               max_target_points=int(max_target_points),
-                              max_source_points=int(max_source_points), threads=int(threads))
+                              max_source_points=int(max_source_points),
+                              inlier_m=float(inlier_m), threads=int(threads))
     return Alignment(**out)
 
 

@@ -22,6 +22,12 @@ NBS phase drives on, ess.planning.lidar_grid), inflates the obstacles by the rob
   cost: the Dijkstra path length from the robot + cost_offset_m (a stop and turn per goal);
 - the goal of the best reward / cost (ties: the first cluster in scan order).
 
+When no 2D frontier is left the floor plan is known, but not the volume above and behind
+it. With frontier.volumetric the planner goes on with 3D frontiers (ess.planning.frontier3d:
+free voxels next to unknown ones, clustered, each looked at from a floor cell that sees it)
+until the time budget is spent, so the baseline and ESS get the same time. A 3D target is
+visited once: arrived or not, no target within goal_tolerance_m of it is chosen again.
+
 It stops when no frontier is left, when the time budget (nbs.time_budget_s) is spent, or
 after max_failures goals failed in a row; every stop says why.
 """
@@ -34,9 +40,10 @@ import numpy as np
 from scipy import ndimage
 
 from ess.config import Config
-from ess.maps import OccupancyMap
+from ess.maps import DenseGrid, OccupancyMap
+from ess.planning.frontier3d import frontier_clusters_3d, viewpoint
 from ess.planning.grid2d import FREE, UNKNOWN, Grid2D
-from ess.planning.lidar_grid import free_where_standing, lidar_band_grid
+from ess.planning.lidar_grid import floor_clearance, free_where_standing, lidar_band_grid
 from ess.pointcloud import downsample
 
 _EIGHT = np.ones((3, 3), bool)  # 8-connectivity for adjacency and for clusters
@@ -65,8 +72,10 @@ class FrontierDecision:
     target: tuple[float, float] | None = None
     reward: int = 0
     cost_m: float = 0.0
-    frontier_cells: int = 0
-    clusters: list[Cluster] = field(default_factory=list)
+    frontier_cells: int = 0  # frontier cells (2D) or voxels (3D)
+    clusters: list = field(default_factory=list)  # Cluster (2D) or Cluster3D
+    kind: str = "2d"  # '2d': a floor-plan frontier; '3d': a volumetric one (module doc)
+    look_at: tuple[float, float, float] | None = None  # 3D: the target seen from `target`
 
 
 def frontier_mask(grid: Grid2D) -> np.ndarray:
@@ -129,10 +138,12 @@ class FrontierPlanner:
         self.config, self.resolution, self.floor_z = config, float(resolution), float(floor_z)
         self.map = OccupancyMap(self.resolution)
         self.dead: list[tuple[float, float]] = []  # goals failed or reached without progress
+        self.dead_targets: list[tuple[float, float, float]] = []  # 3D targets visited
+        self.goal: FrontierDecision | None = None  # the goal being driven to
         self.failures = 0  # goals failed in a row
         self.clouds = 0
         self._stale = False
-        self._known_at_goal = 0  # known cells when the current goal was chosen
+        self._known_at_goal = 0  # known cells (3D: voxels) when the current goal was chosen
 
     # --- what the robot senses -------------------------------------------------------------
     def add_cloud(self, points, sensor_pose) -> int:
@@ -177,35 +188,92 @@ class FrontierPlanner:
         grid, nav, cell = self.grids(position)
         if cell is None:
             return FrontierDecision("stop", "the robot is outside its map")
-        mask = frontier_mask(grid) & nav.reachable(cell)
-        if self.dead:
-            centres = grid.cell_to_world(np.argwhere(mask)[:, ::-1].astype(np.int32))
-            near = np.zeros(len(centres), bool)
-            for x, y in self.dead:
-                near |= np.hypot(centres[:, 0] - x, centres[:, 1] - y) <= fr.goal_tolerance_m
-            ys, xs = np.nonzero(mask)
-            mask[ys[near], xs[near]] = False
+        mask = frontier_mask(grid) & nav.reachable(cell) & ~self._near_dead(grid)
         clusters = frontier_clusters(grid, mask, fr.min_cluster_cells)
-        best = choose(clusters, nav.distances(cell), grid.resolution, fr.cost_offset_m)
+        distances = nav.distances(cell)
+        best = choose(clusters, distances, grid.resolution, fr.cost_offset_m)
         if best is None:
+            if fr.volumetric:
+                return self._next_goal_3d(grid, nav, distances)
             return FrontierDecision("stop", "no frontier left", frontier_cells=int(mask.sum()),
                                     clusters=clusters)
         self._known_at_goal = int((grid.data != UNKNOWN).sum())
         x, y = grid.cell_to_world(np.array([best.goal], np.int32))[0]
-        return FrontierDecision("goal", "best reward per cost", (float(x), float(y)),
-                                best.reward, best.cost_m, int(mask.sum()), clusters)
+        self.goal = FrontierDecision("goal", "best reward per cost", (float(x), float(y)),
+                                     best.reward, best.cost_m, int(mask.sum()), clusters)
+        return self.goal
+
+    def _near_dead(self, grid: Grid2D) -> np.ndarray:
+        """(height, width) bool: cells within goal_tolerance_m of a dead goal."""
+        near = np.zeros(grid.shape, bool)
+        if self.dead:
+            yy, xx = np.indices(grid.shape)
+            centres = grid.cell_to_world(np.column_stack([xx.ravel(), yy.ravel()]).astype(
+                np.int32)).reshape(*grid.shape, 2)
+            for x, y in self.dead:
+                near |= np.hypot(centres[..., 0] - x, centres[..., 1] - y) \
+                    <= self.config.frontier.goal_tolerance_m
+        return near
+
+    def _next_goal_3d(self, grid: Grid2D, nav: Grid2D, distances: np.ndarray) -> FrontierDecision:
+        """The best volumetric frontier by reward per path cost, or 'no frontier left'."""
+        fr, lidar = self.config.frontier, self.config.lidar
+        dense = DenseGrid.from_map(self.model(), padding=0)
+        clusters = frontier_clusters_3d(dense, self.floor_z,
+                                        floor_clearance(self.config, self.resolution),
+                                        fr.min_cluster_voxels)
+        if self.dead_targets and clusters:
+            dead = np.array(self.dead_targets)
+            clusters = [c for c in clusters if np.min(np.linalg.norm(dead - c.target, axis=1))
+                        > fr.goal_tolerance_m]
+        ok = (nav.data == FREE) & np.isfinite(distances) & ~self._near_dead(grid)
+        ok_cells = np.argwhere(ok)[:, ::-1].astype(np.int32)  # (x, y) cells
+        path_m = distances[ok] * grid.resolution
+        sensor_z = self.floor_z + lidar.height_m
+        best, best_score, best_cell = None, -np.inf, None
+        for c in clusters:
+            i = viewpoint(c.target, ok_cells, path_m, grid, sensor_z, lidar, fr.view_band_m,
+                          self.map)
+            if i is None:
+                continue
+            score = c.reward / (path_m[i] + fr.cost_offset_m)
+            if score > best_score:
+                best, best_score, best_cell = c, score, i
+        voxels = sum(c.voxels for c in clusters)
+        if best is None:
+            return FrontierDecision("stop", "no frontier left", frontier_cells=voxels,
+                                    clusters=clusters, kind="3d")
+        self._known_at_goal = _known_voxels(dense)
+        x, y = grid.cell_to_world(ok_cells[best_cell][None])[0]
+        self.goal = FrontierDecision(
+            "goal", "best volumetric reward per cost", (float(x), float(y)), best.reward,
+            float(path_m[best_cell] + fr.cost_offset_m), voxels, clusters, kind="3d",
+            look_at=tuple(float(v) for v in best.target))
+        return self.goal
 
     def failed(self, target) -> None:
-        """The navigation gave the target up: never again near it."""
+        """The navigation gave the target up: never again near it (a 3D goal's look-at point
+        stays open: another floor cell may see it)."""
         self.failures += 1
         self.dead.append((float(target[0]), float(target[1])))
+        self.goal = None
 
     def arrived(self, target, position) -> int:
-        """The robot reached the target (standing at position): returns the cells that became
-        known since the goal was chosen; with fewer than min_progress_cells the goal is dead."""
+        """The robot reached the target (standing at position): returns the cells (3D goal:
+        voxels) that became known since the goal was chosen. A 2D goal with fewer than
+        min_progress_cells is dead; a 3D goal's look-at point is dead in any case."""
         self.failures = 0
+        goal, self.goal = self.goal, None
+        if goal is not None and goal.kind == "3d":
+            self.dead_targets.append(goal.look_at)
+            return _known_voxels(DenseGrid.from_map(self.model(), padding=0)) \
+                - self._known_at_goal
         grid, _, _ = self.grids(position)
         gained = int((grid.data != UNKNOWN).sum()) - self._known_at_goal
         if gained < self.config.frontier.min_progress_cells:
             self.dead.append((float(target[0]), float(target[1])))
         return gained
+
+
+def _known_voxels(dense: DenseGrid) -> int:
+    return int(dense.array().size - dense.count(-1))

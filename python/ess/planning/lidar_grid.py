@@ -22,9 +22,15 @@ def lidar_band_grid(world_model: OccupancyMap, config: Config, floor_z: float) -
     the robot in (on the sample hall they doubled the occupied cells).
     """
     lo, hi = config.planner.z_band
-    noise = max(config.lidar.range_noise_m, config.lidar.range_noise_far_m)
-    lo = max(lo, 2.0 * noise + world_model.resolution)
+    lo = max(lo, floor_clearance(config, world_model.resolution))
     return Grid2D.from_octree(world_model, floor_z + lo, floor_z + hi)
+
+
+def floor_clearance(config: Config, resolution: float) -> float:
+    """Height above the floor voxel that the floor's LiDAR hits stay below: about two
+    range-noise sigmas plus a voxel."""
+    noise = max(config.lidar.range_noise_m, config.lidar.range_noise_far_m)
+    return 2.0 * noise + resolution
 
 
 def free_where_standing(grid: Grid2D, cell, radius_m: float) -> Grid2D:

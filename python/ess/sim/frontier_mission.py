@@ -1,9 +1,11 @@
 """A frontier-exploration mission in the ray-cast simulator: the §4.1 (Naex) baseline.
 
-The thin loop: the frontier planner (ess.planning.frontier) picks a goal, the kinematic Husky
-(ess.sim.robot) drives there along its Dijkstra path on the truth -- the same navigation
-model the ESS mission uses -- with a LiDAR cloud every nbs.lidar_spacing_m of driving (and
-where the drive ends) fed to the planner, then the planner picks again. No TLS scans: the
+The thin loop: the frontier planner (ess.planning.frontier) picks a goal (a floor-plan
+frontier first, then, with frontier.volumetric, a floor cell looking at a 3D frontier), the
+kinematic Husky (ess.sim.robot) drives there along its Dijkstra path on the truth -- the
+same navigation model the ESS mission uses -- with a LiDAR cloud every
+nbs.lidar_spacing_m of driving (and where the drive ends) fed to the planner, then the
+planner picks again. No TLS scans: the
 gathered data are the LiDAR points, as in §4.1 where they were read out of the robot's fine
 (≈ 2 cm) global map. The time budget is the ESS mission's (nbs.time_budget_s), so both are
 compared on equal time; a drive that would overrun it stops where the budget ends.
@@ -110,9 +112,11 @@ class FrontierMission:
                 break
             goals += 1
             target = decision.target
-            self.journal.write("goal", index=goals, x=target[0], y=target[1],
-                               reward=decision.reward, cost_m=decision.cost_m,
-                               frontier_cells=decision.frontier_cells,
+            look = {} if decision.look_at is None else dict(
+                zip(("look_x", "look_y", "look_z"), decision.look_at, strict=True))
+            self.journal.write("goal", index=goals, kind=decision.kind, x=target[0],
+                               y=target[1], **look, reward=decision.reward,
+                               cost_m=decision.cost_m, frontier_cells=decision.frontier_cells,
                                clusters=len(decision.clusters), t=body.t)
             self._drive(goals, target, budget - body.t)
         bar.update(min(round(body.t), bar.total) - bar.n)
