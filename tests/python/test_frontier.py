@@ -5,12 +5,12 @@ import subprocess
 import sys
 
 import numpy as np
-from ess.evaluation.evaluate import evaluate_mission
-from ess.evaluation.localisation import read_localisation
 import pytest
 from ess.cli import main
 from ess.config import load_config
 from ess.evaluation.coverage import read_rows
+from ess.evaluation.evaluate import evaluate_mission
+from ess.evaluation.localisation import read_localisation
 from ess.evaluation.similarity import compare_points
 from ess.journal import read_journal
 from ess.planning.frontier import (

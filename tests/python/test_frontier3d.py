@@ -18,26 +18,26 @@ from ess.planning.grid2d import Grid2D
 from ess.sim.simulate import simulate
 from ess.world.build import build_world
 
-U, F, O = -1, 0, 1
+UNK, FREE, OCC = -1, 0, 1  # DenseGrid states
 LIDAR = load_config().lidar  # Ouster OS0: ±45°, min range 0.3 m (scanners.yaml)
 
 
 def test_frontier_voxels_are_free_voxels_next_to_unknown_above_z_lo():
-    states = np.full((5, 5, 5), F, np.int8)
-    states[2, 2, 2] = U
+    states = np.full((5, 5, 5), FREE, np.int8)
+    states[2, 2, 2] = UNK
     mask = frontier_voxels(states)
     assert mask.sum() == 6  # its six face neighbours, not the edge or corner ones
     assert mask[1, 2, 2] and mask[2, 2, 3] and not mask[1, 1, 2]
     assert frontier_voxels(states, z_lo=3).sum() == 1  # only the one above it
     # Off the array is not unknown: an all-free block has no frontier.
-    assert not frontier_voxels(np.full((3, 3, 3), F, np.int8)).any()
-    states[2, 2, 1] = O  # occupied voxels are never frontier
+    assert not frontier_voxels(np.full((3, 3, 3), FREE, np.int8)).any()
+    states[2, 2, 1] = OCC  # occupied voxels are never frontier
     assert not frontier_voxels(states)[2, 2, 1]
 
 
 def test_unknown_borders_counts_each_unknown_voxel_once_per_cluster():
-    states = np.full((6, 3, 3), F, np.int8)
-    states[2:4, 1, 1] = U  # two unknown voxels side by side
+    states = np.full((6, 3, 3), FREE, np.int8)
+    states[2:4, 1, 1] = UNK  # two unknown voxels side by side
     labels = np.zeros(states.shape, np.int64)
     labels[frontier_voxels(states)] = 1
     labels[5] = 2  # a second cluster far from them: borders nothing
