@@ -336,3 +336,5 @@ def test_a_study_that_evaluates_writes_evaluation_csv(tmp_path):
             and r["border_m"] == "none" and r["threshold_m"] == "0.05"]
     c = result["classification"]["none"]["0.05"]
     assert [(int(r["tn"]), int(r["tp"])) for r in last] == [(c["tn"], c["tp"])]
+    accuracy = tmp_path / "out" / "accuracy.png"  # Table 4.2 / Fig. 4.24's figure
+    assert accuracy in summary.outputs and accuracy.stat().st_size > 10_000

@@ -5,11 +5,15 @@ by_<setting>.png  Fig. 4.11: S_M per algorithm variant, one series per value of 
 compare.png       Fig. 4.12: one row per compared algorithm aspect (first SP, dims, parts,
                   ...): S_M of the variants that differ only in it, mean ± min/max over seeds
 curves.png        Fig. 4.13: S_M after each scan, one line per variant, mean over seeds
+accuracy.png      Table 4.2 / Fig. 4.24, for a study that evaluates: the shifted-object
+                  detection's accuracy against the threshold, one panel per truth border,
+                  one line per variant and scan count scored, mean over seeds
 S_M is Eq. 3.8 of the gathered TLS data (the score §4.2 compares).
 """
 
 from __future__ import annotations
 
+import csv
 import math
 import re
 from pathlib import Path
@@ -169,6 +173,47 @@ def plot_curves(table: ResultTable, path: Path, title: str) -> Path:
     return _save(fig, path)
 
 
+def plot_accuracy(table: ResultTable, evaluation_csv: Path, path: Path,
+                  title: str) -> Path | None:
+    """accuracy.png from evaluation.csv (module doc); None when it has no rows."""
+    if not evaluation_csv.is_file():
+        return None
+    with evaluation_csv.open(newline="", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return None
+    keys = [k for k in table.factors if k not in table.derived]
+    borders = list(dict.fromkeys(r["border_m"] for r in rows))
+    fig = _figure(3.4 * len(borders) + 3.5, 4.2)
+    axes = [fig.add_subplot(1, len(borders), i + 1) for i in range(len(borders))]
+    lines: dict[tuple, dict[str, dict[float, list[float]]]] = {}
+    for r in rows:
+        acc = float(r["accuracy"]) if r["accuracy"] not in ("", "nan") else math.nan
+        if math.isfinite(acc):
+            line = lines.setdefault((*(r[k] for k in keys), int(r["scans"])), {})
+            line.setdefault(r["border_m"], {}).setdefault(float(r["threshold_m"]), []).append(acc)
+    for key, by_border in lines.items():
+        label = " - ".join([*(str(v) for v in key[:-1]), f"{key[-1]} scans"])
+        for ax, border in zip(axes, borders, strict=True):
+            points = sorted(by_border.get(border, {}).items())
+            if points:
+                ax.plot([t for t, _ in points], [np.mean(a) for _, a in points], marker="o",
+                        ms=3, lw=1.2, label=label)
+    thresholds = sorted({float(r["threshold_m"]) for r in rows})
+    for ax, border in zip(axes, borders, strict=True):
+        ax.set_xscale("log")
+        ax.set_xticks(thresholds, [f"{t:g}" for t in thresholds])
+        ax.minorticks_off()
+        ax.set_ylim(0, 1.02)
+        ax.set_xlabel("Threshold (m)")
+        ax.set_title(f"border {border}" + ("" if border == "none" else " m"), fontsize="medium")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("Accuracy")
+    fig.legend(*axes[0].get_legend_handles_labels(), fontsize="x-small", loc="outside right")
+    fig.suptitle(f"{title}: shifted-object detection (mean over seeds)")
+    return _save(fig, path)
+
+
 def _file_name(key: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", key)
 
@@ -185,4 +230,6 @@ def write_plots(study: Study, table: ResultTable, out_dir: str | Path) -> list[P
             written.append(plot_by_setting(table, factor,
                                            out_dir / f"by_{_file_name(factor)}.png", study.name))
     compare = plot_compare(table, out_dir / "compare.png", study.name)
-    return written + ([compare] if compare else [])
+    accuracy = plot_accuracy(table, out_dir / "evaluation.csv", out_dir / "accuracy.png",
+                             study.name)
+    return written + [p for p in (compare, accuracy) if p]
