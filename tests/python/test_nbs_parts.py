@@ -1,6 +1,8 @@
 """The parts processed one after another in the NBS phase (§3.4.7, planner.part_mode
 sequential): the region gain, the phase's part rules, and whole missions with 2 parts."""
 
+import json
+
 import numpy as np
 import pytest
 from ess.config import load_config
@@ -27,6 +29,23 @@ def halves() -> PartMap:
     labels[:, 40:] = 1
     labels[30:50, 30:50] = -1  # unlabelled cells (an obstacle in the prior) get the nearest
     return PartMap(labels, RES, (0.0, 0.0))
+
+
+def test_part_map_round_trips_through_its_journal_record():
+    parts = halves()
+    record = parts.to_record()
+    assert len(record["labels"]) < 1000  # compressed: 6400 labels in a few hundred bytes
+    again = PartMap.from_record(json.loads(json.dumps(record)))  # as the journal stores it
+    assert again.k == 2 and (again.labels == parts.labels).all()
+    assert again.resolution == parts.resolution and again.origin == parts.origin
+    xy = np.random.default_rng(0).uniform(-2, 10, (500, 2))
+    assert (again.part_at(xy) == parts.part_at(xy)).all()
+    with pytest.raises(ValueError, match="'shape'"):
+        PartMap.from_record({k: v for k, v in record.items() if k != "shape"})
+    with pytest.raises(ValueError, match="labels are unreadable"):
+        PartMap.from_record({**record, "labels": "not base64!"})
+    with pytest.raises(ValueError):
+        PartMap.from_record({**record, "shape": [81, 80]})  # does not fit the labels
 
 
 def room_phase(**overrides) -> NbsPhase:

@@ -23,9 +23,11 @@ def journal_line(**record):
     return serialize_message(String(data=json.dumps(record)))
 
 
-def bag(tmp_path, cut_cloud=False, events=True):
-    """A one-cloud mission bag: setup line, pose, a cloud (optionally cut short), stop."""
-    config = load_config()
+def bag(tmp_path, cut_cloud=False, events=True, parts=None):
+    """A one-cloud mission bag: setup line, pose, a cloud (optionally cut short), stop;
+    with `parts` (a journal record) a sequential-parts mission's `parts` line."""
+    config = load_config(overrides={"planner.part_mode": "sequential", "planner.parts": 2}
+                         if parts else None)
     ros = config.ros
     path = tmp_path / "bag"
     with BagRecorder(path) as rec:
@@ -37,6 +39,8 @@ def bag(tmp_path, cut_cloud=False, events=True):
             rec.write(ros.events_topic, S, journal_line(
                 event="setup", seed=0, resolution=0.1, floor_z=0.0, start=[0.0, 0.0],
                 config=config_to_dict(config)))
+        if parts:
+            rec.write(ros.events_topic, S + 1, journal_line(event="parts", **parts))
         rec.write(ros.pose_topic, 2 * S, serialize_message(pose_message(
             ros.pose_type, 0.0, 0.0, 0.0, 0.0, "map", stamp_msg(2 * S))))
         raw = serialize_message(ros_cloud(np.array([[1.0, 2.0, 0.5]] * 100), "os", 2 * S))
@@ -64,6 +68,29 @@ def test_a_bad_bag_is_one_line_and_status_2(tmp_path, capsys, case, words):
     assert len(err.splitlines()) == 1 and str(path) in err, err
     assert all(w in err for w in words), err
     assert not (tmp_path / "out").exists()  # nothing half-written
+
+
+def _parts_record():
+    from ess.planning.division import PartMap
+
+    labels = np.zeros((40, 60), np.int64)
+    labels[:, 30:] = 1
+    return {**PartMap(labels, 0.1).to_record(), "pk": [[1.0, 1.0], [4.0, 2.0]], "max_sps": 6}
+
+
+def test_a_sequential_parts_mission_replays_with_its_part_map(tmp_path):
+    assert main(["replay", str(bag(tmp_path, parts=_parts_record())), "-o",
+                 str(tmp_path / "out")]) == 0
+    report = json.loads((tmp_path / "out" / "replay.json").read_text())
+    assert report["parts"] == 2 and report["model_clouds"] == 1
+
+
+def test_a_bad_parts_line_is_one_line_and_status_2(tmp_path, capsys):
+    path = bag(tmp_path, parts={**_parts_record(), "labels": "%%%"})
+    assert main(["replay", str(path), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "parts record" in err and "/ess/events" in err, err
+    assert not (tmp_path / "out").exists()
 
 
 def test_a_folder_that_is_no_bag(tmp_path, capsys):

@@ -13,6 +13,9 @@ How NBS uses the parts is one of ``PART_MODES`` (see ``PartMode``).
 
 from __future__ import annotations
 
+import base64
+import binascii
+import zlib
 from enum import Enum
 
 import numpy as np
@@ -116,6 +119,27 @@ class PartMap:
     def from_grid(cls, labels: np.ndarray, grid) -> PartMap:
         """Of a Grid2D's labels (``divide``'s output on that grid)."""
         return cls(labels, grid.resolution, grid.origin)
+
+    def to_record(self) -> dict:
+        """JSON-safe fields for the journal's `parts` line (ess replay rebuilds the map from
+        them): the labels as int16, zlib-compressed and base64-encoded (a few kB a hall)."""
+        data = np.ascontiguousarray(self.labels, np.int16)
+        return {"k": self.k, "resolution": self.resolution, "origin": list(self.origin),
+                "shape": list(data.shape),
+                "labels": base64.b64encode(zlib.compress(data.tobytes(), 6)).decode("ascii")}
+
+    @classmethod
+    def from_record(cls, record: dict) -> PartMap:
+        """The map of to_record's fields; ValueError naming the field when they are bad."""
+        try:
+            shape = tuple(int(n) for n in record["shape"])
+            raw = zlib.decompress(base64.b64decode(record["labels"], validate=True))
+            labels = np.frombuffer(raw, np.int16).reshape(shape)
+            return cls(labels, float(record["resolution"]), tuple(record["origin"]))
+        except KeyError as ex:
+            raise ValueError(f"the parts record has no {ex.args[0]!r}") from None
+        except (TypeError, zlib.error, binascii.Error) as ex:
+            raise ValueError(f"the parts record's labels are unreadable ({ex})") from None
 
     def part_at(self, xy) -> np.ndarray:
         """(N,) part of each (N, 2) world point (of each (x, y[, z]) row)."""

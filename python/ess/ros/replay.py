@@ -6,7 +6,9 @@ config, the seed and the prior's resolution and floor; its `scan` and `decision`
 after how many clouds they happened. The replay feeds the clouds through the node's own
 intake (ess.ros.intake: same selection, same transform, same conversion) into a new NBS
 phase, adds each scan where the journal says, asks for each decision again and compares it
-with the live one. With the same clouds in the same order the models are the same.
+with the live one. With the same clouds in the same order the models are the same. A
+mission of `planner.part_mode: sequential` journals its part map (`parts`), so its NBS
+decisions are restricted to the same parts again.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from ess.errors import InputError
 from ess.fileio import atomic_path, output_folder
 from ess.journal import Journal
 from ess.mission_files import write_models
+from ess.planning.division import PartMap
 from ess.planning.nbs import NbsPhase
 from ess.ros.bag import read_bag
 from ess.ros.intake import CloudIntake
@@ -103,7 +106,7 @@ def replay(bag, out, config_path=None) -> dict:
                 phase.add_cloud(cloud.points, cloud.sensor_pose)
 
         report = {"bag": str(bag), "scans": 0, "decisions": 0, "decisions_same": 0,
-                  "different": []}
+                  "different": [], "parts": 0}
         with Journal(tmp / "journal.jsonl") as journal:
             for e in events:
                 kind = e["event"]
@@ -128,6 +131,14 @@ def replay(bag, out, config_path=None) -> dict:
                                                 if d.target else {}))
                 elif kind == "rejected":
                     phase.reject((e["x"], e["y"]))
+                elif kind == "parts":
+                    try:
+                        parts = PartMap.from_record(e)
+                    except ValueError as ex:
+                        raise InputError(str(ex), path=bag,
+                                         field=config.ros.events_topic) from None
+                    phase.use_parts(parts, [tuple(p) for p in e["pk"]], int(e["max_sps"]))
+                    report["parts"] = parts.k
             stop = next((e for e in reversed(events) if e["event"] == "stop"), None)
             feed_until(stop["clouds"] if stop and "clouds" in stop else None)
         write_models(phase, tmp)

@@ -151,7 +151,10 @@ class RobotMission:
             parts = result.parts
         self.planned = pk  # the controller keeps its own copy to pop from
         phase = NbsPhase(config, self.prior.resolution, self.prior.floor_z, start, self.rng)
-        phase.use_parts(parts, pk, config.nbs.max_sps if max_sps is None else max_sps)
+        all_sps = config.nbs.max_sps if max_sps is None else max_sps
+        if phase.use_parts(parts, pk, all_sps):  # ess replay needs the map to decide again
+            self.journal.write("parts", **parts.to_record(), pk=[list(p) for p in pk],
+                               max_sps=all_sps)
         lidar = _UsedClouds(node, self.lidar_ply, self.journal)
         robot = RobotInterfaces(navigation=self.nav, scanner=node, lidar=lidar,
                                 localisation=node, clock=node, operator=node)
