@@ -16,7 +16,7 @@ from ess.planning.frontier3d import (
 )
 from ess.planning.grid2d import Grid2D
 from ess.sim.simulate import simulate
-from ess.world.build import build_world
+from test_frontier import TWO_HALVES, _build
 
 UNK, FREE, OCC = -1, 0, 1  # DenseGrid states
 LIDAR = load_config().lidar  # Ouster OS0: ±45°, min range 0.3 m (scanners.yaml)
@@ -104,26 +104,13 @@ def test_clusters_3d_find_an_unknown_pocket_and_its_reward():
 
 
 # --- the baseline's 3D phase -----------------------------------------------------------------
-TWO_HALVES = """# hall: 16 10 3
-# resolution: 0.1
-# start: 1.5 1.5
-name,x,y,z,roll,pitch,yaw,template
-fence1,8.0,1.5,0,0,0,90,fence_c
-fence2,8.0,4.5,0,0,0,90,fence_c
-closet1,12.0,1.0,0,0,0,0,closet_a
-closet2,4.0,9.0,0,0,0,0,closet_b
-robot1,12.0,6.0,0,0,0,180,manipulator_a
-"""
 FAST = {"lidar.h_step_deg": 0.8, "lidar.v_step_deg": 1.4, "mission.planner": "frontier",
         "nbs.time_budget_s": 300}
 
 
 @pytest.fixture(scope="module")
 def halves(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("halves3d")
-    (folder / "hall.csv").write_text(TWO_HALVES)
-    build_world(folder / "hall.csv", folder / "world", density=400, progress=False)
-    return folder / "world"
+    return _build(tmp_path_factory, "halves3d", TWO_HALVES)
 
 
 def test_the_baseline_goes_on_with_3d_frontiers_and_sees_more(halves, tmp_path):
