@@ -91,7 +91,7 @@ def test_e57_scans_come_out_in_the_common_frame(two_scan_e57):
 
 def test_e57_read_in_many_chunks_gives_the_same_cloud(two_scan_e57, monkeypatch):
     path, want, scans = two_scan_e57
-    monkeypatch.setattr(cloud_io, "CHUNK", 64)
+    monkeypatch.setattr(cloud_io.common, "CHUNK", 64)
     cloud = read_cloud(path)
     np.testing.assert_allclose(cloud.points, want, rtol=0, atol=1e-6)
     np.testing.assert_array_equal(cloud.scan, scans)
@@ -143,7 +143,7 @@ def write_las(path, xyz, source_ids, scale=0.001, offset=(500000.0, 5400000.0, 1
                                                  (".las", 6)])
 def test_las_scaled_coordinates_and_source_ids_as_scans(tmp_path, suffix, point_format,
                                                         monkeypatch):
-    monkeypatch.setattr(cloud_io, "CHUNK", 333)  # several chunks through chunk_iterator
+    monkeypatch.setattr(cloud_io.common, "CHUNK", 333)  # several chunks through chunk_iterator
     rng = np.random.default_rng(5)
     xyz = np.column_stack([500000 + rng.uniform(0, 80, 2000), 5400000 + rng.uniform(0, 40, 2000),
                            100 + rng.uniform(0, 12, 2000)])
@@ -268,7 +268,7 @@ def test_non_finite_points_are_dropped_and_counted(tmp_path, caplog):
 
 
 def test_max_points_is_an_exact_reproducible_uniform_sample(tmp_path, monkeypatch):
-    monkeypatch.setattr(cloud_io, "CHUNK", 700)  # the sample is spread over many chunks
+    monkeypatch.setattr(cloud_io.common, "CHUNK", 700)  # the sample is spread over many chunks
     n = 20000
     x = np.arange(n, dtype=np.float64)
     path = tmp_path / "big.ply"
