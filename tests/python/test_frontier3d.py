@@ -73,16 +73,17 @@ def test_viewpoint_is_the_nearest_cell_by_path_with_a_clear_sight_line():
                       [20, 20],   # 5.0 m: beyond the band
                       [80, 50]],  # 3.2 m, clear, farther by path than [60, 50]
                      np.int32)
+    xy = grid.cell_to_world(cells)
     path = np.array([0.5, 1.0, 2.0, 0.2, 3.0])
-    assert viewpoint(target, cells, path, grid, 1.0, LIDAR, 4.0, m) == 2
+    assert viewpoint(target, xy, path, 1.0, LIDAR, 4.0, m) == 2
     path[4] = 1.5
-    assert viewpoint(target, cells, path, grid, 1.0, LIDAR, 4.0, m) == 4
-    assert viewpoint(target, cells[:2], path[:2], grid, 1.0, LIDAR, 4.0, m) is None
+    assert viewpoint(target, xy, path, 1.0, LIDAR, 4.0, m) == 4
+    assert viewpoint(target, xy[:2], path[:2], 1.0, LIDAR, 4.0, m) is None
     # A target 4.05 m above the sensor needs as much distance (45°): of the cells only
     # [20, 20] is that far, and it looks over the 3 m wall.
     high = np.array([7.05, 2.05, 5.05])
-    assert viewpoint(high, cells, path, grid, 1.0, LIDAR, 4.0, m) == 3
-    assert viewpoint(high, cells, path, grid, 1.0, LIDAR, 0.5, m) is None  # band too narrow
+    assert viewpoint(high, xy, path, 1.0, LIDAR, 4.0, m) == 3
+    assert viewpoint(high, xy, path, 1.0, LIDAR, 0.5, m) is None  # band too narrow
 
 
 def test_clusters_3d_find_an_unknown_pocket_and_its_reward():

@@ -227,13 +227,12 @@ class FrontierPlanner:
             clusters = [c for c in clusters if np.min(np.linalg.norm(dead - c.target, axis=1))
                         > fr.goal_tolerance_m]
         ok = (nav.data == FREE) & np.isfinite(distances) & ~self._near_dead(grid)
-        ok_cells = np.argwhere(ok)[:, ::-1].astype(np.int32)  # (x, y) cells
+        ok_xy = grid.cell_to_world(np.argwhere(ok)[:, ::-1].astype(np.int32))
         path_m = distances[ok] * grid.resolution
         sensor_z = self.floor_z + lidar.height_m
         best, best_score, best_cell = None, -np.inf, None
         for c in clusters:
-            i = viewpoint(c.target, ok_cells, path_m, grid, sensor_z, lidar, fr.view_band_m,
-                          self.map)
+            i = viewpoint(c.target, ok_xy, path_m, sensor_z, lidar, fr.view_band_m, self.map)
             if i is None:
                 continue
             score = c.reward / (path_m[i] + fr.cost_offset_m)
@@ -244,7 +243,7 @@ class FrontierPlanner:
             return FrontierDecision("stop", "no frontier left", frontier_cells=voxels,
                                     clusters=clusters, kind="3d")
         self._known_at_goal = _known_voxels(dense)
-        x, y = grid.cell_to_world(ok_cells[best_cell][None])[0]
+        x, y = ok_xy[best_cell]
         self.goal = FrontierDecision(
             "goal", "best volumetric reward per cost", (float(x), float(y)), best.reward,
             float(path_m[best_cell] + fr.cost_offset_m), voxels, clusters, kind="3d",

@@ -31,7 +31,6 @@ from scipy import ndimage
 from ess.config import ScannerConfig
 from ess.keys import centre, coord_to_key
 from ess.maps import DenseGrid, OccupancyMap
-from ess.planning.grid2d import Grid2D
 
 _FREE, _UNKNOWN = 0, -1  # DenseGrid states (ess.maps: UNKNOWN -1, FREE 0, OCCUPIED 1)
 _TWENTY_SIX = np.ones((3, 3, 3), bool)
@@ -117,17 +116,17 @@ def view_distance(target_z: float, sensor_z: float, lidar: ScannerConfig) -> flo
     return float(max(need, np.sqrt(max(lidar.min_range_m ** 2 - dz ** 2, 0.0))))
 
 
-def viewpoint(target: np.ndarray, ok_cells: np.ndarray, path_m: np.ndarray, grid: Grid2D,
-              sensor_z: float, lidar: ScannerConfig, view_band_m: float,
-              lidar_map: OccupancyMap, candidates: int = 16) -> int | None:
-    """Index into ok_cells (K, 2) of the viewpoint for target (module doc), or None.
+def viewpoint(target: np.ndarray, xy: np.ndarray, path_m: np.ndarray, sensor_z: float,
+              lidar: ScannerConfig, view_band_m: float, lidar_map: OccupancyMap,
+              candidates: int = 16) -> int | None:
+    """Index into xy (K, 2), the world centres of the floor cells the robot can stand on, of
+    the viewpoint for target (module doc), or None.
 
     path_m (K,) is each cell's path length from the robot; the candidates nearest by path
     (at most `candidates`) are checked for a free sight line, nearest first."""
     d_min = view_distance(float(target[2]), sensor_z, lidar)
-    if not np.isfinite(d_min) or len(ok_cells) == 0:
+    if not np.isfinite(d_min) or len(xy) == 0:
         return None
-    xy = grid.cell_to_world(ok_cells)
     d = np.hypot(xy[:, 0] - target[0], xy[:, 1] - target[1])
     ring = np.flatnonzero((d >= d_min) & (d <= d_min + view_band_m)
                           & (d <= lidar.max_range_m))
