@@ -6,6 +6,9 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <array>
+#include <optional>
+
 #include "ess/occupancy_map.hpp"
 
 namespace py = pybind11;
@@ -15,18 +18,38 @@ void define_nbs(py::module_& m) {
       "_gains",
       [](const ess::DenseGrid& grid, const ess::PointsRef& candidates,
          const ess::PointsRef& directions, double min_range, double max_range, double z_min,
-         double z_max, int threads) {
+         double z_max, int threads,
+         std::optional<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>> region,
+         double region_resolution, std::array<double, 2> region_origin) {
+        ess::PlaneMask mask;
+        if (region) {
+          if (region->ndim() != 2)
+            throw std::invalid_argument("gain region: the mask must be 2-D (height, width)");
+          mask.cells = region->data();
+          mask.height = int(region->shape(0));
+          mask.width = int(region->shape(1));
+          mask.resolution = region_resolution;
+          mask.origin_x = region_origin[0];
+          mask.origin_y = region_origin[1];
+        }
         std::vector<int64_t> g;
         {
           py::gil_scoped_release release;
-          g = ess::gains(grid, candidates, directions, min_range, max_range, z_min, z_max, threads);
+          g = ess::gains(grid, candidates, directions, min_range, max_range, z_min, z_max, threads,
+                         region ? &mask : nullptr);
         }
         py::array_t<int64_t> out(g.size());
         std::copy(g.begin(), g.end(), out.mutable_data());
         return out;
       },
       py::arg("grid"), py::arg("candidates"), py::arg("directions"), py::arg("min_range"),
-      py::arg("max_range"), py::arg("z_min"), py::arg("z_max"), py::arg("threads") = 0);
+      py::arg("max_range"), py::arg("z_min"), py::arg("z_max"), py::arg("threads") = 0,
+      py::arg("region") = py::none(), py::arg("region_resolution") = 1.0,
+      py::arg("region_origin") = std::array<double, 2>{0.0, 0.0},
+      "Gain of each candidate (ess::gains). region: an optional (height, width) uint8 mask of\n"
+      "the plane, cell (x, y) = region[y, x] with its lower corner at region_origin + (x, y) *\n"
+      "region_resolution; a voxel counts only where the cell under its centre is set (beyond\n"
+      "the mask: the nearest edge cell).");
   m.def(
       "_approximate_static",
       [](ess::OccupancyMap& static_map, const ess::DenseGrid& dynamic_grid,

@@ -13,6 +13,7 @@ namespace {
 
 struct Band {
   double min_range, max_range, z_min, z_max;
+  const PlaneMask* region;  // nullptr: everywhere
 };
 
 // Ray length after which the ray's z stays outside [lo, hi]; -1 when it is never inside.
@@ -48,6 +49,7 @@ void castCandidate(const DenseGrid& g, const octomap::point3d& origin, const Poi
     double d_sq = 0.0;  // float terms summed in double, as castRay's own range test
     for (int j = 0; j < 3; ++j) d_sq += (end(j) - origin(j)) * (end(j) - origin(j));
     if (d_sq > max_sq || d_sq < b.min_range * b.min_range) continue;
+    if (b.region != nullptr && !b.region->contains(end.x(), end.y())) continue;
     const uint64_t p = packKey(key);
     if (out.empty() || out.back() != p) out.push_back(p);  // neighbouring rays often agree
   }
@@ -62,10 +64,13 @@ int64_t countDistinct(std::vector<uint64_t>& keys) {
 
 std::vector<int64_t> gains(const DenseGrid& static_grid, const PointsRef& candidates,
                            const PointsRef& directions, double min_range, double max_range,
-                           double z_min, double z_max, int threads) {
+                           double z_min, double z_max, int threads, const PlaneMask* region) {
   if (!(z_min <= z_max)) throw std::invalid_argument("gain height band: z_min > z_max");
   if (min_range < 0) throw std::invalid_argument("gain: min_range must be >= 0");
-  const Band band{min_range, max_range, z_min, z_max};
+  if (region != nullptr && (region->cells == nullptr || region->width < 1 || region->height < 1 ||
+                            !(region->resolution > 0)))
+    throw std::invalid_argument("gain region: an empty mask or a resolution <= 0");
+  const Band band{min_range, max_range, z_min, z_max, region};
   const Eigen::Index n = candidates.rows(), n_rays = directions.rows();
   const int nthreads = threadCount(threads);
   std::vector<int64_t> out(n, 0);

@@ -4,6 +4,7 @@
 #include <algorithm>
 
 #include <cmath>
+#include <stdexcept>
 #include <vector>
 
 #include "ess/dense_grid.hpp"
@@ -74,6 +75,28 @@ TEST(NbsGain, CountsTheDoorwayVoxelsInTheBand) {
   EXPECT_EQ(gainAt(g, 1.02, 2.03, 1.01, 0.6, 60.0, 0.5, 1.5), 100);     // rows 0.55 .. 1.45
   EXPECT_EQ(gainAt(g, 1.02, 2.03, 1.01, 0.6, 60.0, 2.1, 5.0), 0);       // band above the door
   EXPECT_EQ(gainAt(g, 1.02, 2.03, 1.01, 0.6, 2.5, -10.0, 10.0), 0);     // door beyond max range
+}
+
+TEST(NbsGain, ARegionCountsOnlyTheVoxelsOverItsSetCells) {
+  // The doorway (x = 4.0..4.1 m, y = 1.5..2.5 m) under a mask split at y = 2.0 m; the mask
+  // covers only x < 2 m, so the door's column beyond it takes the mask's edge cells.
+  Room room;
+  const ess::DenseGrid g = ess::DenseGrid::fromMap(room.map);
+  std::vector<uint8_t> south(20 * 40, 0), north(20 * 40, 0);  // 20 x 40 cells of 0.1 m
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 20; ++x) (y < 20 ? south : north)[y * 20 + x] = 1;
+  ess::PlaneMask mask;
+  mask.width = 20, mask.height = 40, mask.resolution = 0.1;
+  const auto gain = [&](const std::vector<uint8_t>& cells) {
+    mask.cells = cells.data();
+    return ess::gains(g, one(1.02, 2.03, 1.01), dirs(), 0.6, 60.0, -10.0, 10.0, 0, &mask)[0];
+  };
+  EXPECT_EQ(gain(south), 100);  // door rows j = 15..19
+  EXPECT_EQ(gain(north), 100);  // j = 20..24
+  std::vector<uint8_t> none(20 * 40, 0);
+  EXPECT_EQ(gain(none), 0);
+  mask.resolution = 0;
+  EXPECT_THROW(gain(south), std::invalid_argument);
 }
 
 TEST(NbsGain, MinimumRangeDropsNearVoxelsAndTheirRaysStop) {

@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 from ess.config import load_config
 from ess.journal import read_journal
-from ess.maps import DenseGrid
+from ess.keys import coord_to_key, pack_keys
+from ess.maps import UNKNOWN, DenseGrid
 from ess.planning.division import PartMap
 from ess.planning.nbs import NbsPhase
-from ess.planning.nbs.core import gains, gains_in_region
-from ess.planning.nbs.parts import PartSchedule
+from ess.planning.nbs.core import gains
+from ess.planning.nbs.parts import PartRegion, PartSchedule
 from ess.planning.run_plan import run_plan
 from ess.sim.simulate import simulate
 from test_nbs_phase import room_cloud
@@ -67,6 +68,23 @@ def test_part_map_tiles_the_plane():
     assert parts.k == 2
 
 
+def _region_gain_reference(grid, candidates, dirs, min_range, max_range, band, inside):
+    """The region gain composed in Python from the core's batched ray cast: the first-unknown
+    voxel of every ray, kept in the band and range, counted when inside (the reference the
+    core's region mask is checked against)."""
+    out = []
+    for c in candidates:
+        hit, end = grid.cast_rays(c, dirs, float(max_range), False)
+        end = np.asarray(end)[~np.asarray(hit, bool)]  # stopped at unknown (or max range)
+        d = np.linalg.norm(end - c, axis=1)
+        end = end[(end[:, 2] >= band[0]) & (end[:, 2] <= band[1]) & (d >= min_range)
+                  & (d <= max_range)]
+        end = end[grid.states(end) == UNKNOWN]
+        end = end[np.asarray(inside(end), bool)] if len(end) else end
+        out.append(len(np.unique(pack_keys(coord_to_key(end, grid.resolution)))))
+    return np.array(out)
+
+
 def test_region_gain_is_the_core_gain_split_by_part():
     p = room_phase()
     p.add_scan((2.0, 2.0, 1.0))
@@ -75,15 +93,22 @@ def test_region_gain_is_the_core_gain_split_by_part():
     dirs, tls = p.planner.directions, p.config.tls
     args = (grid, cands, dirs, tls.min_range_m, tls.max_range_m, (0.1, 2.5))
     full = gains(*args)
-    everywhere = gains_in_region(*args, lambda c: np.ones(len(c), bool))
     parts = halves()
-    west = gains_in_region(*args, lambda c: parts.part_at(c) == 0)
-    east = gains_in_region(*args, lambda c: parts.part_at(c) == 1)
+    west, east = (gains(*args, region=PartRegion(parts, k).plane_mask()) for k in (0, 1))
+    everywhere = gains(*args, region=(np.ones((1, 1), bool), 1.0, (0.0, 0.0)))
     assert full.min() > 100
-    # The same rays and rules as the C++ gain; each counted voxel is in exactly one part.
+    # Each counted voxel is in exactly one part; a one-cell mask tiles the whole plane.
     assert everywhere.tolist() == full.tolist()
     assert (west + east).tolist() == full.tolist()
     assert west[1] > east[1] and east[2] > west[2]  # a candidate sees most of its own half
+    # The same counts as composing the gain from the ray cast and the part map in Python.
+    for k, got in ((0, west), (1, east)):
+        ref = _region_gain_reference(*args, lambda c, k=k: parts.part_at(c) == k)
+        assert got.tolist() == ref.tolist()
+    with pytest.raises(ValueError, match="mask must be 2-D"):
+        gains(*args, region=(np.ones(4, bool), 0.1, (0.0, 0.0)))
+    with pytest.raises(ValueError, match="resolution <= 0"):
+        gains(*args, region=(np.ones((2, 2), bool), 0.0, (0.0, 0.0)))
 
 
 def test_share_of_the_sps_left_split_over_the_parts_left():

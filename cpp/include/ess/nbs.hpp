@@ -2,6 +2,8 @@
 // The hot parts of the Next-Best-Scan phase (§3.4): the gain of many scanning position
 // candidates (§3.4.5), the static model approximated from the dynamic one and the
 // dynamic-object eraser (§3.4.3).
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -22,9 +24,33 @@ class OccupancyMap;
 // voxels counted. Rays are cut where they leave the height band for good, which changes no
 // result (see nbs_gain.cpp). Parallel over candidates (or over rays when they are fewer than
 // the threads); threads <= 0: all. The grid must be a current snapshot of the static model.
+//
+// With a region (§3.4.7, the parts processed one after another) a voxel counts only when the
+// region's cell under its centre is set; the rays and their stops are unchanged.
+struct PlaneMask;
 std::vector<int64_t> gains(const DenseGrid& static_grid, const PointsRef& candidates,
                            const PointsRef& directions, double min_range, double max_range,
-                           double z_min, double z_max, int threads = 0);
+                           double z_min, double z_max, int threads = 0,
+                           const PlaneMask* region = nullptr);
+
+// A region of the plane as a grid of cells (a part of the model division): cell (x, y) is
+// cells[y * width + x], its lower corner at origin + (x, y) * resolution. A point beyond the
+// grid takes the nearest edge cell, so a division's parts tile the whole plane (as
+// ess.planning.division.PartMap.part_at).
+struct PlaneMask {
+  const uint8_t* cells = nullptr;
+  int width = 0, height = 0;
+  double resolution = 1.0, origin_x = 0.0, origin_y = 0.0;
+
+  bool contains(double x, double y) const {
+    const auto clamp = [](double v, int n) {
+      return std::min(std::max(int64_t(std::floor(v)), int64_t(0)), int64_t(n - 1));
+    };
+    const int64_t cx = clamp((x - origin_x) / resolution, width);
+    const int64_t cy = clamp((y - origin_y) / resolution, height);
+    return cells[cy * width + cx] != 0;
+  }
+};
 
 struct ApproxStats {
   size_t visible = 0;         // dynamic-model voxels the TLS would see from the position

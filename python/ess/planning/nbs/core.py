@@ -5,14 +5,12 @@ They take ess.maps objects, check shapes and release into C++; the NBS phase bui
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
 
 from ess import _core
-from ess.keys import coord_to_key, pack_keys
-from ess.maps import UNKNOWN, DenseGrid, OccupancyMap, as_points
+from ess.maps import DenseGrid, OccupancyMap, as_points
 
 
 class Scanner(Protocol):
@@ -34,52 +32,30 @@ def gain_directions(step_deg: float, scanner: Scanner) -> np.ndarray:
 
 
 def gains(static_grid: DenseGrid, candidates, directions, min_range: float, max_range: float,
-          z_band: tuple[float, float], threads: int = 0) -> np.ndarray:
+          z_band: tuple[float, float], threads: int = 0, region=None) -> np.ndarray:
     """Gain of each candidate (§3.4.5): distinct first-unknown voxels of its rays.
 
     static_grid: a current DenseGrid of the static model. candidates: (N,3) sensor positions.
     A voxel counts when a ray stops at it (unknown, not beyond max_range), its centre is at
     least min_range away and its z lies in z_band = (z_min, z_max), in world coordinates (add
-    the floor height to a band given above the floor). Returns (N,) int64.
+    the floor height to a band given above the floor). region (§3.4.7, the parts one after
+    another): None, or (mask, resolution, origin), a (height, width) bool mask of the plane
+    with cell (x, y) = mask[y, x] whose lower corner is origin + (x, y) * resolution; a voxel
+    then counts only where the cell under its centre is set (beyond the mask: the nearest
+    edge cell). The rays stop where they do without it. Returns (N,) int64.
     """
     z_min, z_max = (float(z) for z in z_band)
     if not z_min <= z_max:
         raise ValueError(f"z_band must be (low, high), got {z_band}")
+    extra = {}
+    if region is not None:
+        mask, resolution, origin = region
+        extra = dict(region=np.ascontiguousarray(mask, np.uint8),
+                     region_resolution=float(resolution),
+                     region_origin=[float(origin[0]), float(origin[1])])
     return _core._gains(static_grid._raw, as_points(candidates, "candidates"),
                         as_points(directions, "directions"), float(min_range), float(max_range),
-                        z_min, z_max, threads)
-
-
-def gains_in_region(static_grid: DenseGrid, candidates, directions, min_range: float,
-                    max_range: float, z_band: tuple[float, float],
-                    inside: Callable[[np.ndarray], np.ndarray], threads: int = 0) -> np.ndarray:
-    """`gains` counting only voxels whose centre lies in a region of the plane (§3.4.7, the
-    parts processed one after another: gain only for unknown voxels inside the part).
-
-    inside: (M, 3) voxel centres -> (M,) bool. The same rays and rules as `gains` (a ray
-    stops at its first unknown voxel; a voxel outside the region stops it too but does not
-    count), composed from the core's batched ray cast: the C++ gain returns counts only, not
-    which voxels. Slower than `gains` (rays are not cut where they leave the height band),
-    so it is used only when a region applies. Returns (N,) int64.
-    """
-    z_min, z_max = (float(z) for z in z_band)
-    if not z_min <= z_max:
-        raise ValueError(f"z_band must be (low, high), got {z_band}")
-    dirs = as_points(directions, "directions")
-    out = np.zeros(len(as_points(candidates, "candidates")), np.int64)
-    for i, c in enumerate(as_points(candidates, "candidates")):
-        if not np.isfinite(c).all():
-            continue
-        hit, end = static_grid.cast_rays(c, dirs, float(max_range), False, threads)
-        end = np.asarray(end)[~np.asarray(hit, bool)]  # stopped at unknown (or max range)
-        d = np.linalg.norm(end - c, axis=1)
-        keep = ((end[:, 2] >= z_min) & (end[:, 2] <= z_max) & (d >= min_range) &
-                ((d <= max_range) if max_range > 0 else True))
-        end = end[keep]
-        end = end[static_grid.states(end) == UNKNOWN]
-        end = end[np.asarray(inside(end), bool)] if len(end) else end
-        out[i] = len(np.unique(pack_keys(coord_to_key(end, static_grid.resolution))))
-    return out
+                        z_min, z_max, threads, **extra)
 
 
 def approximate_static(static_map: OccupancyMap, dynamic_map: OccupancyMap, position,

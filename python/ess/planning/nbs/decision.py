@@ -15,8 +15,8 @@ inside it and only unknown voxels inside it count towards the gain (ess.planning
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -24,7 +24,7 @@ from ess.config import Config
 from ess.maps import DenseGrid, OccupancyMap
 from ess.planning.grid2d import Grid2D
 from ess.planning.lidar_grid import free_where_standing, lidar_band_grid
-from ess.planning.nbs.core import gains, gains_in_region
+from ess.planning.nbs.core import gains
 from ess.planning.visibility import sphere_directions
 
 
@@ -43,8 +43,14 @@ class Decision:
     part: int | None = None  # the part it was made in (sequential parts), else None
 
 
-# A region of the plane: (M, 2 or 3) points -> (M,) bool, True inside.
-Region = Callable[[np.ndarray], np.ndarray]
+class Region(Protocol):
+    """A region of the plane (ess.planning.nbs.parts.PartRegion is one)."""
+
+    def __call__(self, xy: np.ndarray) -> np.ndarray:
+        """(M, 2 or 3) points -> (M,) bool, True inside."""
+
+    def plane_mask(self) -> tuple[np.ndarray, float, tuple[float, float]]:
+        """The region as a mask of cells for the core's gain (ess.planning.nbs.core.gains)."""
 
 
 class NbsPlanner:
@@ -120,11 +126,8 @@ class NbsPlanner:
         xyz = np.column_stack([cands, np.full(len(cands), z)])
         band = (self.floor_z + nbs.gain_band[0], self.floor_z + nbs.gain_band[1])
         grid = DenseGrid.from_map(static_model)
-        if region is None:
-            g = gains(grid, xyz, self.directions, tls.min_range_m, tls.max_range_m, band)
-        else:
-            g = gains_in_region(grid, xyz, self.directions, tls.min_range_m, tls.max_range_m,
-                                band, region)
+        g = gains(grid, xyz, self.directions, tls.min_range_m, tls.max_range_m, band,
+                  region=None if region is None else region.plane_mask())
         best = int(np.argmax(g))
         if g[best] < nbs.gain_threshold:
             return Decision("return", f"best gain {int(g[best])} below threshold "

@@ -37,6 +37,10 @@ class PartRegion:
     def __call__(self, xy) -> np.ndarray:
         return self.parts.part_at(xy) == self.part
 
+    def plane_mask(self) -> tuple[np.ndarray, float, tuple[float, float]]:
+        """(mask, resolution, origin): the part as the core's gain takes a region."""
+        return self.parts.labels == self.part, self.parts.resolution, self.parts.origin
+
 
 class PartSchedule:
     """Which part is being processed, its SP share and the part events (see the module doc).
