@@ -1,7 +1,10 @@
 # Thesis §4.1: the frontier-based exploration baseline (Naex) in the hall (Naex 1) and in the
 # hall with 9 objects shifted by 0.1–0.2 m (Naex 2), LiDAR only, no static scans. The
 # gathered cloud is the LiDAR map (2 cm points, §4.1), scored like every ESS mission.
-# Compare with robot_sim.yaml (ESS, §4.3) on the same hall and the same 9 shifts (seed 0).
+# Compare with robot_sim.yaml (ESS, §4.3) on the same hall and the same 9 shifts (seed 0), on
+# equal time: ESS's Exp 1 mission has done 10 scans after 35 minutes (robot_sim evaluates
+# after 10). The baseline explores 2D frontiers, then 3D ones (frontier.volumetric) until the
+# budget is spent.
 name: naex
 world: ../worlds/factory_hall_open.csv  # chapter 4's hall without fences and doors
 density: 400           # reference points/m² (one per 5 × 5 cm)
