@@ -9,6 +9,8 @@ config:
     mode: point        # §4.2: the evaluation program's point robot (placed exactly at each SP)
   nbs:
     max_sps: 30        # §4.2.3: "30 scans were gathered"
+    gain_threshold: 1  # ... by every variant: the default 300 ends the NBS phase early (the
+                       #   8/22 plan stopped after 23 scans)
   tls:
     height_m: 1.0      # §4.2.3: "the sensor z coordinate was set to 1 m" (it made no
   lidar:               #   difference in §4.2.2), for both scanners of the point robot
