@@ -3,11 +3,10 @@
 The thin loop: the frontier planner (ess.planning.frontier) picks a goal (a floor-plan
 frontier first, then, with frontier.volumetric, a floor cell looking at a 3D frontier), the
 kinematic Husky (ess.sim.robot) drives there along its Dijkstra path on the truth -- the
-same navigation model the ESS mission uses -- with a LiDAR cloud every
-nbs.lidar_spacing_m of driving (and where the drive ends) fed to the planner, then the
-planner picks again. No TLS scans: the
-gathered data are the LiDAR points, as in §4.1 where they were read out of the robot's fine
-(≈ 2 cm) global map. The time budget is the ESS mission's (nbs.time_budget_s), so both are
+same navigation model the ESS mission uses -- with a LiDAR cloud every nbs.lidar_spacing_m
+of driving (and where the drive ends) fed to the planner, then the planner picks again. No
+TLS scans: the gathered data are the LiDAR points, as in §4.1 where they were read out of
+the robot's fine (≈ 2 cm) global map. The time budget is the ESS mission's (nbs.time_budget_s), so both are
 compared on equal time; a drive that would overrun it stops where the budget ends.
 
 The mission folder (DESIGN.md's contract, without the TLS parts):
