@@ -6,8 +6,9 @@ kinematic Husky (ess.sim.robot) drives there along its Dijkstra path on the trut
 same navigation model the ESS mission uses -- with a LiDAR cloud every nbs.lidar_spacing_m
 of driving (and where the drive ends) fed to the planner, then the planner picks again. No
 TLS scans: the gathered data are the LiDAR points, as in §4.1 where they were read out of
-the robot's fine (≈ 2 cm) global map. The time budget is the ESS mission's (nbs.time_budget_s), so both are
-compared on equal time; a drive that would overrun it stops where the budget ends.
+the robot's fine (≈ 2 cm) global map. The time budget is the ESS mission's
+(nbs.time_budget_s), so both are compared on equal time; a drive that would overrun it
+stops where the budget ends.
 
 The mission folder (DESIGN.md's contract, without the TLS parts):
 - config.yaml, journal.jsonl (start, goal, arrived / failed, stop with its reason),
