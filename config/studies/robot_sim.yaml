@@ -34,6 +34,6 @@ axes:
 seeds: [0]             # §4.3 ran each experiment once
 
 # Table 4.7 / Figs. 4.17–4.25: the gathered TLS data scored against the truth, the objects
-# checked against the undisturbed twin, after 25, 30, 35 and 40 SPs, and after 10: the scans
-# done within the first 35 minutes, the time the frontier baseline gets (naex.yaml).
-evaluate: {after: [10, 25, 30, 35]}
+# checked against the undisturbed twin, after 25, 30, 35 and 40 SPs, and after 6 and 10: the
+# scans done within the first 20 and 35 minutes (naex.yaml's budget, §4.1's Naex 1 length).
+evaluate: {after: [6, 10, 25, 30, 35]}
