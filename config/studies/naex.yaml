@@ -2,8 +2,8 @@
 # hall with 9 objects shifted by 0.1–0.2 m (Naex 2), LiDAR only, no static scans. The
 # gathered cloud is the LiDAR map (2 cm points, §4.1), scored like every ESS mission.
 # Compare with robot_sim.yaml (ESS, §4.3) on the same hall and the same 9 shifts (seed 0), on
-# equal time (the budget below). The baseline explores 2D frontiers, then 3D ones (frontier.volumetric) until the
-# budget is spent.
+# equal time (the budget below). The baseline explores 2D frontiers, then 3D ones
+# (frontier.volumetric) until the budget is spent.
 name: naex
 world: ../worlds/factory_hall_open.csv  # chapter 4's hall without fences and doors
 density: 400           # reference points/m² (one per 5 × 5 cm)
