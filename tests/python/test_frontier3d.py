@@ -134,3 +134,18 @@ def test_the_baseline_goes_on_with_3d_frontiers_and_sees_more(halves, tmp_path):
     # Measured: gathered S_M 0.259 after the 2D phase, 0.284 with the 3D goals.
     assert rows[-1].SM_tls > runs[False][2][-1].SM_tls + 0.01
     assert rows[-1].t_s > runs[False][2][-1].t_s  # the 3D phase used more of the budget
+
+
+def test_one_snapshot_per_state_of_the_map():
+    """An arrival's voxel count and the next 3D decision share one dense snapshot."""
+    from ess.planning.frontier import FrontierPlanner
+
+    planner = FrontierPlanner(load_config(overrides=FAST), 0.1, 0.0)
+    rng = np.random.default_rng(0)
+    wall = np.column_stack([np.full(500, 3.0), rng.uniform(-2, 2, 500), rng.uniform(0, 2, 500)])
+    planner.add_cloud(wall, (0.0, 0.0, 0.7, 0.0))
+    first = planner.snapshot()
+    assert planner.snapshot() is first
+    planner.add_cloud(wall + [1.0, 0.0, 0.0], (0.0, 0.0, 0.7, 0.0))
+    assert planner.snapshot() is not first
+    assert planner.snapshot().count(0) > first.count(0)  # the second cloud freed more air

@@ -122,7 +122,8 @@ def test_the_bundled_studies_load_with_the_thesis_run_counts():
     naex = load_study(ROOT / "config" / "studies" / "naex.yaml")
     assert len(study_runs(naex)) == 2 and naex.config["mission.planner"] == "frontier"
     assert naex.evaluate == ()
-    assert load_study(ROOT / "config" / "studies" / "robot_sim.yaml").evaluate == (6, 10, 25, 30, 35)
+    robot_sim = load_study(ROOT / "config" / "studies" / "robot_sim.yaml")
+    assert robot_sim.evaluate == (6, 10, 25, 30, 35)
     for name in ("pk_variants", "nbs_split", "robot_sim", "naex"):  # chapter 4 has no fences
         assert load_study(ROOT / "config" / "studies" / f"{name}.yaml").world.name == \
             "factory_hall_open.csv"

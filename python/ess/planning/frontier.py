@@ -144,6 +144,7 @@ class FrontierPlanner:
         self.clouds = 0
         self._stale = False
         self._known_at_goal = 0  # known cells (3D: voxels) when the current goal was chosen
+        self._dense: tuple[int, DenseGrid] | None = None  # (clouds inserted, snapshot)
 
     # --- what the robot senses -------------------------------------------------------------
     def add_cloud(self, points, sensor_pose) -> int:
@@ -166,6 +167,13 @@ class FrontierPlanner:
             self.map.update_inner()
             self._stale = False
         return self.map
+
+    def snapshot(self) -> DenseGrid:
+        """A dense snapshot of the map as it is now, made once per state of the map: an
+        arrival's count and the next 3D decision (no cloud between them) share it."""
+        if self._dense is None or self._dense[0] != self.clouds:
+            self._dense = (self.clouds, DenseGrid.from_map(self.model(), padding=0))
+        return self._dense[1]
 
     # --- decisions -------------------------------------------------------------------------
     def grids(self, position) -> tuple[Grid2D, Grid2D, tuple[int, int] | None]:
@@ -218,7 +226,7 @@ class FrontierPlanner:
     def _next_goal_3d(self, grid: Grid2D, nav: Grid2D, distances: np.ndarray) -> FrontierDecision:
         """The best volumetric frontier by reward per path cost, or 'no frontier left'."""
         fr, lidar = self.config.frontier, self.config.lidar
-        dense = DenseGrid.from_map(self.model(), padding=0)
+        dense = self.snapshot()
         clusters = frontier_clusters_3d(dense, self.floor_z,
                                         floor_clearance(self.config, self.resolution),
                                         fr.min_cluster_voxels)
@@ -265,8 +273,7 @@ class FrontierPlanner:
         goal, self.goal = self.goal, None
         if goal is not None and goal.kind == "3d":
             self.dead_targets.append(goal.look_at)
-            return _known_voxels(DenseGrid.from_map(self.model(), padding=0)) \
-                - self._known_at_goal
+            return _known_voxels(self.snapshot()) - self._known_at_goal
         grid, _, _ = self.grids(position)
         gained = int((grid.data != UNKNOWN).sum()) - self._known_at_goal
         if gained < self.config.frontier.min_progress_cells:
