@@ -85,8 +85,10 @@ def test_a_sequential_parts_mission_replays_with_its_part_map(tmp_path):
     assert report["parts"] == 2 and report["model_clouds"] == 1
 
 
-def test_a_bad_parts_line_is_one_line_and_status_2(tmp_path, capsys):
-    path = bag(tmp_path, parts={**_parts_record(), "labels": "%%%"})
+@pytest.mark.parametrize("change", [{"labels": "%%%"}, {"pk": None}, {"max_sps": None}])
+def test_a_bad_parts_line_is_one_line_and_status_2(tmp_path, capsys, change):
+    record = {k: v for k, v in {**_parts_record(), **change}.items() if v is not None}
+    path = bag(tmp_path, parts=record)
     assert main(["replay", str(path), "-o", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "parts record" in err and "/ess/events" in err, err

@@ -134,10 +134,14 @@ def replay(bag, out, config_path=None) -> dict:
                 elif kind == "parts":
                     try:
                         parts = PartMap.from_record(e)
-                    except ValueError as ex:
+                        pk, max_sps = [tuple(p) for p in e["pk"]], int(e["max_sps"])
+                    except KeyError as ex:
+                        raise InputError(f"the parts record has no {ex.args[0]!r}", path=bag,
+                                         field=config.ros.events_topic) from None
+                    except (ValueError, TypeError) as ex:
                         raise InputError(str(ex), path=bag,
                                          field=config.ros.events_topic) from None
-                    phase.use_parts(parts, [tuple(p) for p in e["pk"]], int(e["max_sps"]))
+                    phase.use_parts(parts, pk, max_sps)
                     report["parts"] = parts.k
             stop = next((e for e in reversed(events) if e["event"] == "stop"), None)
             feed_until(stop["clouds"] if stop and "clouds" in stop else None)
