@@ -6,7 +6,7 @@ import pytest
 from ess.config import load_config
 from ess.evaluation.coverage import read_rows
 from ess.journal import read_journal
-from ess.maps import DenseGrid, OccupancyMap
+from ess.maps import FREE, OCCUPIED, UNKNOWN, DenseGrid, OccupancyMap
 from ess.planning.frontier3d import (
     frontier_clusters_3d,
     frontier_voxels,
@@ -18,26 +18,25 @@ from ess.planning.grid2d import Grid2D
 from ess.sim.simulate import simulate
 from test_frontier import TWO_HALVES, _build
 
-UNK, FREE, OCC = -1, 0, 1  # DenseGrid states
 LIDAR = load_config().lidar  # Ouster OS0: ±45°, min range 0.3 m (scanners.yaml)
 
 
 def test_frontier_voxels_are_free_voxels_next_to_unknown_above_z_lo():
     states = np.full((5, 5, 5), FREE, np.int8)
-    states[2, 2, 2] = UNK
+    states[2, 2, 2] = UNKNOWN
     mask = frontier_voxels(states)
     assert mask.sum() == 6  # its six face neighbours, not the edge or corner ones
     assert mask[1, 2, 2] and mask[2, 2, 3] and not mask[1, 1, 2]
     assert frontier_voxels(states, z_lo=3).sum() == 1  # only the one above it
     # Off the array is not unknown: an all-free block has no frontier.
     assert not frontier_voxels(np.full((3, 3, 3), FREE, np.int8)).any()
-    states[2, 2, 1] = OCC  # occupied voxels are never frontier
+    states[2, 2, 1] = OCCUPIED  # occupied voxels are never frontier
     assert not frontier_voxels(states)[2, 2, 1]
 
 
 def test_unknown_borders_counts_each_unknown_voxel_once_per_cluster():
     states = np.full((6, 3, 3), FREE, np.int8)
-    states[2:4, 1, 1] = UNK  # two unknown voxels side by side
+    states[2:4, 1, 1] = UNKNOWN  # two unknown voxels side by side
     labels = np.zeros(states.shape, np.int64)
     labels[frontier_voxels(states)] = 1
     labels[5] = 2  # a second cluster far from them: borders nothing

@@ -18,7 +18,7 @@ import numpy as np
 
 from ess.config import EvaluationConfig
 from ess.evaluation.objects import WorldObjects, object_points
-from ess.evaluation.registration import align_objects, pose_errors
+from ess.evaluation.registration import align_objects
 from ess.pointcloud import downsample
 
 ERROR_NAMES = ("dx", "dy", "dz", "droll", "dpitch", "dyaw")
@@ -75,8 +75,7 @@ def object_pose_errors(objects: WorldObjects, ref_points: np.ndarray, ref_ids: n
                            min_target_points=cfg.min_points,
                            max_target_points=cfg.max_target_points,
                            inlier_m=cfg.inlier_m, threads=threads)
-    transforms = result.transforms
-    errors = pose_errors(transforms)
+    errors = result.pose_errors()
     out = PoseErrors(errors, result.fitness, result.target_points, np.diff(offsets),
                      result.inliers, np.zeros(len(objects), bool))
     out.evaluable[:] = (result.converged & (out.inliers >= cfg.min_points)

@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
+from ess import maps
 from ess.config import Config
 from ess.maps import DenseGrid, OccupancyMap
 from ess.planning.frontier3d import frontier_clusters_3d, viewpoint
@@ -196,13 +197,14 @@ class FrontierPlanner:
         grid, nav, cell = self.grids(position)
         if cell is None:
             return FrontierDecision("stop", "the robot is outside its map")
-        mask = frontier_mask(grid) & nav.reachable(cell) & ~self._near_dead(grid)
+        near_dead = self._near_dead(grid)
+        mask = frontier_mask(grid) & nav.reachable(cell) & ~near_dead
         clusters = frontier_clusters(grid, mask, fr.min_cluster_cells)
         distances = nav.distances(cell)
         best = choose(clusters, distances, grid.resolution, fr.cost_offset_m)
         if best is None:
             if fr.volumetric:
-                return self._next_goal_3d(grid, nav, distances)
+                return self._next_goal_3d(grid, nav, distances, near_dead)
             return FrontierDecision("stop", "no frontier left", frontier_cells=int(mask.sum()),
                                     clusters=clusters)
         self._known_at_goal = int((grid.data != UNKNOWN).sum())
@@ -223,8 +225,10 @@ class FrontierPlanner:
                     <= self.config.frontier.goal_tolerance_m
         return near
 
-    def _next_goal_3d(self, grid: Grid2D, nav: Grid2D, distances: np.ndarray) -> FrontierDecision:
-        """The best volumetric frontier by reward per path cost, or 'no frontier left'."""
+    def _next_goal_3d(self, grid: Grid2D, nav: Grid2D, distances: np.ndarray,
+                      near_dead: np.ndarray) -> FrontierDecision:
+        """The best volumetric frontier by reward per path cost, or 'no frontier left';
+        distances and near_dead (cells by a dead goal) are the 2D decision's."""
         fr, lidar = self.config.frontier, self.config.lidar
         dense = self.snapshot()
         clusters = frontier_clusters_3d(dense, self.floor_z,
@@ -234,7 +238,7 @@ class FrontierPlanner:
             dead = np.array(self.dead_targets)
             clusters = [c for c in clusters if np.min(np.linalg.norm(dead - c.target, axis=1))
                         > fr.goal_tolerance_m]
-        ok = (nav.data == FREE) & np.isfinite(distances) & ~self._near_dead(grid)
+        ok = (nav.data == FREE) & np.isfinite(distances) & ~near_dead
         ok_xy = grid.cell_to_world(np.argwhere(ok)[:, ::-1].astype(np.int32))
         path_m = distances[ok] * grid.resolution
         sensor_z = self.floor_z + lidar.height_m
@@ -282,4 +286,4 @@ class FrontierPlanner:
 
 
 def _known_voxels(dense: DenseGrid) -> int:
-    return int(dense.array().size - dense.count(-1))
+    return int(dense.array().size - dense.count(maps.UNKNOWN))

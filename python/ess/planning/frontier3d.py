@@ -30,9 +30,8 @@ from scipy import ndimage
 
 from ess.config import ScannerConfig
 from ess.keys import centre, coord_to_key
-from ess.maps import DenseGrid, OccupancyMap
+from ess.maps import FREE, UNKNOWN, DenseGrid, OccupancyMap
 
-_FREE, _UNKNOWN = 0, -1  # DenseGrid states (ess.maps: UNKNOWN -1, FREE 0, OCCUPIED 1)
 _TWENTY_SIX = np.ones((3, 3, 3), bool)
 
 
@@ -48,7 +47,7 @@ class Cluster3D:
 def frontier_voxels(states: np.ndarray, z_lo: int = 0) -> np.ndarray:
     """(nx, ny, nz) bool: free voxels with an unknown 6-neighbour, from z index z_lo up.
     Neighbours off the array are not unknown."""
-    unknown = states == _UNKNOWN
+    unknown = states == UNKNOWN
     near = np.zeros_like(unknown)
     for axis in range(3):
         lo = [slice(None)] * 3
@@ -56,14 +55,14 @@ def frontier_voxels(states: np.ndarray, z_lo: int = 0) -> np.ndarray:
         lo[axis], hi[axis] = slice(None, -1), slice(1, None)
         near[tuple(lo)] |= unknown[tuple(hi)]  # the neighbour at +1 is unknown
         near[tuple(hi)] |= unknown[tuple(lo)]  # ... at -1
-    mask = (states == _FREE) & near
+    mask = (states == FREE) & near
     mask[:, :, :max(int(z_lo), 0)] = False
     return mask
 
 
 def unknown_borders(states: np.ndarray, labels: np.ndarray, n: int) -> np.ndarray:
     """(n + 1,) int: per label, the distinct unknown voxels 6-adjacent to its voxels."""
-    unknown = np.flatnonzero(states.ravel() == _UNKNOWN)
+    unknown = np.flatnonzero(states.ravel() == UNKNOWN)
     pairs = []  # label * size + unknown voxel's flat index: one entry per (cluster, voxel)
     shape = states.shape
     idx = np.unravel_index(unknown, shape)
