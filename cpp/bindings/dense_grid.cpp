@@ -14,7 +14,9 @@ using ess::DenseGrid;
 
 namespace {
 
-std::array<int, 3> keyArray(const octomap::OcTreeKey& k) { return {int(k[0]), int(k[1]), int(k[2])}; }
+std::array<int, 3> keyArray(const octomap::OcTreeKey& k) {
+  return {int(k[0]), int(k[1]), int(k[2])};
+}
 
 octomap::point3d toPoint(const Eigen::Vector3d& v) {
   return octomap::point3d(float(v.x()), float(v.y()), float(v.z()));
@@ -42,42 +44,47 @@ void define_dense_grid(py::module_& m) {
              a.attr("setflags")(false);
              return a;
            })
-      .def("states",
-           [](const DenseGrid& g, const ess::PointsRef& points) {
-             const auto s = g.states(points);
-             py::array_t<int8_t> a(s.size());
-             std::copy(s.begin(), s.end(), a.mutable_data());
-             return a;
-           },
-           py::arg("points"))
-      .def("cast_ray",
-           [](const DenseGrid& g, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
-              double max_range, bool ignore_unknown) {
-             octomap::point3d end;
-             const bool hit = g.castRay(toPoint(origin), toPoint(dir), end, ignore_unknown, max_range);
-             return py::make_tuple(hit, Eigen::Vector3d(end.x(), end.y(), end.z()));
-           },
-           py::arg("origin"), py::arg("direction"), py::arg("max_range") = -1.0,
-           py::arg("ignore_unknown") = false)
-      .def("cast_rays",
-           [](const DenseGrid& g, const ess::PointsRef& origins, const ess::PointsRef& directions,
-              double max_range, bool ignore_unknown, int threads) {
-             return castRaysInto(directions.rows(), [&](ess::DenseGrid::RayHits out) {
-               g.castRays(origins, directions, max_range, ignore_unknown, threads, out);
-             });
-           },
-           py::arg("origins"), py::arg("directions"), py::arg("max_range") = -1.0,
-           py::arg("ignore_unknown") = false, py::arg("threads") = 0)
-      .def("ray_keys",
-           [](const DenseGrid& g, const Eigen::Vector3d& origin, const Eigen::Vector3d& end) {
-             octomap::KeyRay ray;
-             if (!g.computeRayKeys(toPoint(origin), toPoint(end), ray))
-               throw std::out_of_range("ray end points outside the key range");
-             ess::Keys keys(ray.size(), 3);
-             Eigen::Index i = 0;
-             for (const auto& k : ray) keys.row(i++) << k[0], k[1], k[2];
-             return keys;
-           },
-           py::arg("origin"), py::arg("end"),
-           "Keys of the voxels from origin up to (not including) end's voxel.");
+      .def(
+          "states",
+          [](const DenseGrid& g, const ess::PointsRef& points) {
+            const auto s = g.states(points);
+            py::array_t<int8_t> a(s.size());
+            std::copy(s.begin(), s.end(), a.mutable_data());
+            return a;
+          },
+          py::arg("points"))
+      .def(
+          "cast_ray",
+          [](const DenseGrid& g, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
+             double max_range, bool ignore_unknown) {
+            octomap::point3d end;
+            const bool hit =
+                g.castRay(toPoint(origin), toPoint(dir), end, ignore_unknown, max_range);
+            return py::make_tuple(hit, Eigen::Vector3d(end.x(), end.y(), end.z()));
+          },
+          py::arg("origin"), py::arg("direction"), py::arg("max_range") = -1.0,
+          py::arg("ignore_unknown") = false)
+      .def(
+          "cast_rays",
+          [](const DenseGrid& g, const ess::PointsRef& origins, const ess::PointsRef& directions,
+             double max_range, bool ignore_unknown, int threads) {
+            return castRaysInto(directions.rows(), [&](ess::DenseGrid::RayHits out) {
+              g.castRays(origins, directions, max_range, ignore_unknown, threads, out);
+            });
+          },
+          py::arg("origins"), py::arg("directions"), py::arg("max_range") = -1.0,
+          py::arg("ignore_unknown") = false, py::arg("threads") = 0)
+      .def(
+          "ray_keys",
+          [](const DenseGrid& g, const Eigen::Vector3d& origin, const Eigen::Vector3d& end) {
+            octomap::KeyRay ray;
+            if (!g.computeRayKeys(toPoint(origin), toPoint(end), ray))
+              throw std::out_of_range("ray end points outside the key range");
+            ess::Keys keys(ray.size(), 3);
+            Eigen::Index i = 0;
+            for (const auto& k : ray) keys.row(i++) << k[0], k[1], k[2];
+            return keys;
+          },
+          py::arg("origin"), py::arg("end"),
+          "Keys of the voxels from origin up to (not including) end's voxel.");
 }

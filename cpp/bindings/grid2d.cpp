@@ -1,4 +1,6 @@
 // Bindings of Grid2D and the 2D ray geometry (raw names; python/ess/planning/grid2d.py wraps).
+#include "ess/grid2d.hpp"
+
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -8,7 +10,6 @@
 #include <stdexcept>
 #include <string>
 
-#include "ess/grid2d.hpp"
 #include "ess/occupancy_map.hpp"
 
 namespace py = pybind11;
@@ -97,8 +98,8 @@ void define_grid2d(py::module_& m) {
                              })
       .def("count", &Grid2D::count, py::arg("value"))
       .def("copy", [](const Grid2D& g) { return Grid2D(g); })
-      .def("inflated", &Grid2D::inflated, py::arg("radius"),
-           py::arg("unknown_as_occupied") = false, Release())
+      .def("inflated", &Grid2D::inflated, py::arg("radius"), py::arg("unknown_as_occupied") = false,
+           Release())
       .def(
           "reachable",
           [](const Grid2D& g, int x, int y) {
@@ -138,8 +139,7 @@ void define_grid2d(py::module_& m) {
           py::arg("x"), py::arg("y"), py::arg("rays"), py::arg("min_range"))
       .def(
           "visited_cells_batch",
-          [](const Grid2D& g, const CellsRef& positions, const RayOffsets& rays,
-             double min_range) {
+          [](const Grid2D& g, const CellsRef& positions, const RayOffsets& rays, double min_range) {
             std::vector<std::vector<int64_t>> sets;
             {
               py::gil_scoped_release release;

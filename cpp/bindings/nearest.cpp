@@ -30,6 +30,7 @@ void define_nearest(py::module_& m) {
       "float32 (they are read in place, never copied). An empty cloud gives +inf, a non-finite\n"
       "query NaN; non-finite cloud points are skipped. max_distance (> 0, else ValueError): a\n"
       "query with no point this close gets +inf, and the search stays within that radius\n"
-      "(far queries are then cheap: use it when farther is all the same). The tree needs ~40 B per cloud point,\n"
+      "(far queries are then cheap: use it when farther is all the same). The tree needs ~40 B per "
+      "cloud point,\n"
       "the query order 4 B per query; at most 2^32 - 2 queries (else ValueError).");
 }

@@ -41,12 +41,12 @@ void define_occupancy_map(py::module_& m) {
           "insert_point_cloud_parallel",
           [](OccupancyMap& m, const ess::PointsRef& points, const Eigen::Vector3d& origin,
              double max_range, int threads, bool erase) {
-            const ess::InsertStats s = m.insertPointCloudParallel(points, origin, max_range, threads, erase);
+            const ess::InsertStats s =
+                m.insertPointCloudParallel(points, origin, max_range, threads, erase);
             return std::make_pair(s.dropped, s.erased);
           },
-          py::arg("points"), py::arg("origin"), py::arg("max_range") = -1.0,
-          py::arg("threads") = 0, py::arg("erase") = false,
-          py::call_guard<py::gil_scoped_release>())
+          py::arg("points"), py::arg("origin"), py::arg("max_range") = -1.0, py::arg("threads") = 0,
+          py::arg("erase") = false, py::call_guard<py::gil_scoped_release>())
       .def("update_inner", &OccupancyMap::updateInner, py::call_guard<py::gil_scoped_release>())
       .def("set_occupied", &OccupancyMap::setOccupied, py::arg("points"),
            py::call_guard<py::gil_scoped_release>())
@@ -54,51 +54,55 @@ void define_occupancy_map(py::module_& m) {
            py::call_guard<py::gil_scoped_release>())
       .def("set_occupied_keys", &OccupancyMap::setOccupiedKeys, py::arg("keys"),
            py::call_guard<py::gil_scoped_release>())
-      .def("states",
-           [](const OccupancyMap& self, const ess::PointsRef& points) {
-             std::vector<int8_t> s;
-             {
-               py::gil_scoped_release release;
-               s = self.states(points);
-             }
-             return toArray(std::move(s));
-           },
-           py::arg("points"))
+      .def(
+          "states",
+          [](const OccupancyMap& self, const ess::PointsRef& points) {
+            std::vector<int8_t> s;
+            {
+              py::gil_scoped_release release;
+              s = self.states(points);
+            }
+            return toArray(std::move(s));
+          },
+          py::arg("points"))
       .def("occupied_centers", &OccupancyMap::occupiedCenters,
            py::call_guard<py::gil_scoped_release>())
       .def("free_centers", &OccupancyMap::freeCenters, py::call_guard<py::gil_scoped_release>())
       .def("bounds", &OccupancyMap::bounds)
-      .def("cast_ray",
-           [](const OccupancyMap& self, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
-              double max_range, bool ignore_unknown) {
-             Eigen::Vector3d end;
-             const bool hit = self.castRay(origin, dir, max_range, ignore_unknown, end);
-             return py::make_tuple(hit, end);
-           },
-           py::arg("origin"), py::arg("direction"), py::arg("max_range") = -1.0,
-           py::arg("ignore_unknown") = false)
-      .def("cast_rays",
-           [](const OccupancyMap& self, const ess::PointsRef& origins,
-              const ess::PointsRef& directions, double max_range, bool ignore_unknown,
-              int threads) {
-             return castRaysInto(directions.rows(), [&](ess::DenseGrid::RayHits out) {
-               ess::castRaysOcTree(self, origins, directions, max_range, ignore_unknown, threads, out);
-             });
-           },
-           py::arg("origins"), py::arg("directions"), py::arg("max_range") = -1.0,
-           py::arg("ignore_unknown") = false, py::arg("threads") = 0,
-           "OctoMap's own castRay for many rays (the reference).")
-      .def("ray_keys",
-           [](const OccupancyMap& self, const Eigen::Vector3d& origin, const Eigen::Vector3d& end) {
-             octomap::KeyRay ray;
-             const octomap::point3d o(float(origin.x()), float(origin.y()), float(origin.z()));
-             const octomap::point3d e(float(end.x()), float(end.y()), float(end.z()));
-             if (!self.tree().computeRayKeys(o, e, ray))
-               throw std::out_of_range("ray end points outside the key range");
-             ess::Keys keys(ray.size(), 3);
-             Eigen::Index i = 0;
-             for (const auto& k : ray) keys.row(i++) << k[0], k[1], k[2];
-             return keys;
-           },
-           py::arg("origin"), py::arg("end"), "OctoMap's computeRayKeys (the reference).");
+      .def(
+          "cast_ray",
+          [](const OccupancyMap& self, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
+             double max_range, bool ignore_unknown) {
+            Eigen::Vector3d end;
+            const bool hit = self.castRay(origin, dir, max_range, ignore_unknown, end);
+            return py::make_tuple(hit, end);
+          },
+          py::arg("origin"), py::arg("direction"), py::arg("max_range") = -1.0,
+          py::arg("ignore_unknown") = false)
+      .def(
+          "cast_rays",
+          [](const OccupancyMap& self, const ess::PointsRef& origins,
+             const ess::PointsRef& directions, double max_range, bool ignore_unknown, int threads) {
+            return castRaysInto(directions.rows(), [&](ess::DenseGrid::RayHits out) {
+              ess::castRaysOcTree(self, origins, directions, max_range, ignore_unknown, threads,
+                                  out);
+            });
+          },
+          py::arg("origins"), py::arg("directions"), py::arg("max_range") = -1.0,
+          py::arg("ignore_unknown") = false, py::arg("threads") = 0,
+          "OctoMap's own castRay for many rays (the reference).")
+      .def(
+          "ray_keys",
+          [](const OccupancyMap& self, const Eigen::Vector3d& origin, const Eigen::Vector3d& end) {
+            octomap::KeyRay ray;
+            const octomap::point3d o(float(origin.x()), float(origin.y()), float(origin.z()));
+            const octomap::point3d e(float(end.x()), float(end.y()), float(end.z()));
+            if (!self.tree().computeRayKeys(o, e, ray))
+              throw std::out_of_range("ray end points outside the key range");
+            ess::Keys keys(ray.size(), 3);
+            Eigen::Index i = 0;
+            for (const auto& k : ray) keys.row(i++) << k[0], k[1], k[2];
+            return keys;
+          },
+          py::arg("origin"), py::arg("end"), "OctoMap's computeRayKeys (the reference).");
 }

@@ -14,9 +14,9 @@ void define_registration(py::module_& m) {
       "align_objects",
       [](const ess::PointsFRef& source, const std::vector<int64_t>& offsets,
          const ess::PointsRef& origins, const ess::PointsFRef& target, double crop_margin_m,
-         const std::vector<double>& schedule_m, int max_iterations,
-         double transformation_epsilon, int64_t min_target_points, int64_t max_target_points,
-         int64_t max_source_points, double inlier_m, int threads) {
+         const std::vector<double>& schedule_m, int max_iterations, double transformation_epsilon,
+         int64_t min_target_points, int64_t max_target_points, int64_t max_source_points,
+         double inlier_m, int threads) {
         ess::AlignParams p;
         p.crop_margin_m = crop_margin_m;
         p.correspondence_schedule_m = schedule_m;
@@ -40,8 +40,8 @@ void define_registration(py::module_& m) {
         py::array_t<bool> converged(k);
         for (py::ssize_t i = 0; i < k; ++i) {
           // Eigen is column-major; numpy's (4,4) rows are the matrix rows.
-          Eigen::Map<Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(
-              transforms.mutable_data(i)) = r.transforms[i];
+          Eigen::Map<Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(transforms.mutable_data(i)) =
+              r.transforms[i];
           fitness.mutable_at(i) = r.fitness[i];
           target_points.mutable_at(i) = r.target_points[i];
           inliers.mutable_at(i) = r.inliers[i];

@@ -65,6 +65,6 @@ void define_visibility(py::module_& m) {
       py::arg("grid"), py::arg("positions"), py::arg("targets"), py::arg("directions"),
       py::arg("min_range"), py::arg("max_range"), py::arg("nadir_deg") = 0.0,
       py::arg("threads") = 0);
-  m.def("_sphere_directions", &ess::sphereDirections, py::arg("h_step_deg"),
-        py::arg("v_step_deg"), py::arg("v_max_deg"));
+  m.def("_sphere_directions", &ess::sphereDirections, py::arg("h_step_deg"), py::arg("v_step_deg"),
+        py::arg("v_max_deg"));
 }

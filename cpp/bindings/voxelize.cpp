@@ -1,8 +1,8 @@
 // Binding of the mesh voxelizer.
+#include "ess/voxelize.hpp"
+
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
-
-#include "ess/voxelize.hpp"
 
 namespace py = pybind11;
 

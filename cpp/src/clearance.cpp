@@ -36,7 +36,8 @@ std::vector<uint8_t> chessboardClearance(const std::vector<int8_t>& states,
         uint8_t* row = &d[y * sy + z * sz];
         const uint8_t* slice = row - sign * sz;  // the previous slice's row y
         const uint8_t *a = slice - sy, *b = slice, *c = slice + sy, *e = row - sign * sy;
-        for (int x = 0; x < px; ++x) column[x] = std::min(std::min(a[x], b[x]), std::min(c[x], e[x]));
+        for (int x = 0; x < px; ++x)
+          column[x] = std::min(std::min(a[x], b[x]), std::min(c[x], e[x]));
         for (int x = 1; x < px - 1; ++x) {
           const uint8_t m = std::min(std::min(column[x - 1], column[x]), column[x + 1]);
           row[x] = std::min(row[x], uint8_t(m == 255 ? 255 : m + 1));

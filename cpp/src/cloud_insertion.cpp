@@ -105,7 +105,8 @@ void readBits(const KeyBox& box, std::vector<BitSink>& sinks, int threads,
   {
     std::vector<uint64_t>& f = free_parts[threadId()];
     std::vector<uint64_t>& o = occupied_parts[threadId()];
-#pragma omp for schedule(static)  // static: thread t gets the t-th range, so parts concatenate sorted
+#pragma omp for schedule( \
+        static)  // static: thread t gets the t-th range, so parts concatenate sorted
     for (int64_t w = 0; w < words; ++w) {
       uint64_t fw = 0, ow = 0;
       for (const BitSink& s : sinks) {
@@ -176,8 +177,8 @@ class LeafFinder {
 // One hit or miss for every key (sorted): existing leaves in parallel, the rest serially.
 // erase (misses only): an occupied voxel is set free at once (the dynamic-object eraser).
 // Returns how many voxels were erased.
-size_t applyUpdates(octomap::OcTree& tree, const std::vector<uint64_t>& keys, bool hit,
-                    bool erase, int threads) {
+size_t applyUpdates(octomap::OcTree& tree, const std::vector<uint64_t>& keys, bool hit, bool erase,
+                    int threads) {
   const float update = hit ? tree.getProbHitLog() : tree.getProbMissLog();
   const float clamp_min = tree.getClampingThresMinLog();
   const float clamp_max = tree.getClampingThresMaxLog();
@@ -251,8 +252,8 @@ KeyBox cloudBox(const octomap::OcTree& tree, const octomap::point3d& o,
 }  // namespace
 
 InsertStats OccupancyMap::insertPointCloudParallel(const PointsRef& points,
-                                                   const Eigen::Vector3d& origin,
-                                                   double max_range, int threads, bool erase) {
+                                                   const Eigen::Vector3d& origin, double max_range,
+                                                   int threads, bool erase) {
   octomap::OcTree& tree = *tree_;
   const octomap::point3d o(float(origin.x()), float(origin.y()), float(origin.z()));
   const int n = threadCount(threads);

@@ -29,7 +29,8 @@ void DenseGrid::refreshClearance() {
 #pragma omp parallel for num_threads(2) schedule(static, 1)
   for (int field = 0; field < 2; ++field) {
     const bool ignore_unknown = field == 0;
-    const std::vector<uint8_t> fine = chessboardClearance(data_, dims_, !ignore_unknown, !ignore_unknown);
+    const std::vector<uint8_t> fine =
+        chessboardClearance(data_, dims_, !ignore_unknown, !ignore_unknown);
     std::vector<uint8_t>& coarse = ignore_unknown ? clearance_occupied_ : clearance_stopping_;
     coarse.assign(n_bricks, 255);
     size_t i = 0;
@@ -67,7 +68,8 @@ DenseGrid DenseGrid::fromMap(const OccupancyMap& map, int padding) {
         }
       });
 #pragma omp critical
-    for (int d = 0; d < 3; ++d) lo[d] = std::min(lo[d], my_lo[d]), hi[d] = std::max(hi[d], my_hi[d]);
+    for (int d = 0; d < 3; ++d)
+      lo[d] = std::min(lo[d], my_lo[d]), hi[d] = std::max(hi[d], my_hi[d]);
   }
   if (hi[0] < 0)
     return DenseGrid(tree.getResolution(), octomap::OcTreeKey(kKeyCenter, kKeyCenter, kKeyCenter),
@@ -108,7 +110,9 @@ void DenseGrid::update(const OccupancyMap& map) {
   refreshClearance();
 }
 
-size_t DenseGrid::count(int8_t state) const { return std::count(data_.begin(), data_.end(), state); }
+size_t DenseGrid::count(int8_t state) const {
+  return std::count(data_.begin(), data_.end(), state);
+}
 
 void DenseGrid::set(const octomap::OcTreeKey& key, int8_t state) {
   if (!inside(key)) throw std::out_of_range("DenseGrid::set: key outside the grid");

@@ -57,7 +57,10 @@ void distanceTransform1d(const double* f, int n, double* d, int* v, double* z) {
 
 Grid2D::Grid2D(int width, int height, double resolution, double origin_x, double origin_y,
                uint8_t fill)
-    : width_(width), height_(height), resolution_(resolution), origin_x_(origin_x),
+    : width_(width),
+      height_(height),
+      resolution_(resolution),
+      origin_x_(origin_x),
       origin_y_(origin_y) {
   if (width < 0 || height < 0 || !(resolution > 0.0))
     throw std::invalid_argument("Grid2D needs width, height >= 0 and resolution > 0");

@@ -5,7 +5,6 @@
 #include <stdexcept>
 
 #include "ess/nbs.hpp"
-
 #include "ess/parallel.hpp"
 
 namespace ess {
@@ -77,8 +76,8 @@ std::vector<int64_t> gains(const DenseGrid& static_grid, const PointsRef& candid
   std::vector<octomap::point3d> origins(n);
   std::vector<bool> valid(n);
   for (Eigen::Index c = 0; c < n; ++c) {
-    origins[c] = octomap::point3d(float(candidates(c, 0)), float(candidates(c, 1)),
-                                  float(candidates(c, 2)));
+    origins[c] =
+        octomap::point3d(float(candidates(c, 0)), float(candidates(c, 1)), float(candidates(c, 2)));
     octomap::OcTreeKey k;  // outside the key range (or NaN): gain 0
     valid[c] = candidates.row(c).allFinite() && static_grid.coordToKeyChecked(origins[c], k);
   }

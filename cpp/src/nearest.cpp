@@ -40,8 +40,8 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr finiteCloud(const PointsFRef& cloud) {
 
 }  // namespace
 
-void nearestDistances(const PointsFRef& queries, const PointsFRef& cloud, float* out,
-                      int threads, float max_distance) {
+void nearestDistances(const PointsFRef& queries, const PointsFRef& cloud, float* out, int threads,
+                      float max_distance) {
   if (!(max_distance > 0)) throw std::invalid_argument("max_distance must be > 0");
   const bool bounded = std::isfinite(max_distance);
   const float kInf = std::numeric_limits<float>::infinity();
@@ -84,8 +84,8 @@ void nearestDistances(const PointsFRef& queries, const PointsFRef& cloud, float*
   }
 }
 
-std::vector<float> nearestDistances(const PointsFRef& queries, const PointsFRef& cloud,
-                                    int threads, float max_distance) {
+std::vector<float> nearestDistances(const PointsFRef& queries, const PointsFRef& cloud, int threads,
+                                    float max_distance) {
   std::vector<float> out(size_t(queries.rows()));
   nearestDistances(queries, cloud, out.data(), threads, max_distance);
   return out;

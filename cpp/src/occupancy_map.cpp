@@ -1,6 +1,8 @@
 #include "ess/occupancy_map.hpp"
 
+#include <fcntl.h>
 #include <octomap/AbstractOcTree.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -9,16 +11,14 @@
 #include <limits>
 #include <stdexcept>
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include "ess/octree_walk.hpp"
 
 namespace ess {
 namespace {
 
 bool endsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 octomap::point3d toPoint(const Eigen::Vector3d& v) {
@@ -84,20 +84,20 @@ OccupancyMap OccupancyMap::read(const std::string& path) {
       throw std::runtime_error(path + ": not a valid OctoMap binary tree (.bt)");
     // OctoMap accepts a truncated body silently; the header's node count tells.
     const long expected = headerNodeCount(path);
-    if (expected < 0)
-      throw std::runtime_error(path + ": OctoMap header has no 'size' line");
+    if (expected < 0) throw std::runtime_error(path + ": OctoMap header has no 'size' line");
     if (long(tree->size()) != expected)
-      throw std::runtime_error(path + ": truncated or corrupt OctoMap binary tree (header promises " +
-                               std::to_string(expected) + " nodes, read " +
-                               std::to_string(tree->size()) + ")");
+      throw std::runtime_error(
+          path + ": truncated or corrupt OctoMap binary tree (header promises " +
+          std::to_string(expected) + " nodes, read " + std::to_string(tree->size()) + ")");
     return OccupancyMap(std::move(tree));
   }
   if (endsWith(path, ".ot")) {
     std::unique_ptr<octomap::AbstractOcTree> any(octomap::AbstractOcTree::read(path));
     if (!any) throw std::runtime_error(path + ": not a valid OctoMap tree (.ot)");
     auto* tree = dynamic_cast<octomap::OcTree*>(any.get());
-    if (!tree) throw std::runtime_error(path + ": .ot file holds a " + any->getTreeType() +
-                                        ", expected an OcTree");
+    if (!tree)
+      throw std::runtime_error(path + ": .ot file holds a " + any->getTreeType() +
+                               ", expected an OcTree");
     any.release();
     return OccupancyMap(std::unique_ptr<octomap::OcTree>(tree));
   }
@@ -138,13 +138,15 @@ size_t OccupancyMap::insertPointCloud(const PointsRef& points, const Eigen::Vect
 void OccupancyMap::setOccupied(const PointsRef& points) {
   for (Eigen::Index i = 0; i < points.rows(); ++i)
     if (finiteRow(points, i))
-      tree_->setNodeValue(points(i, 0), points(i, 1), points(i, 2), tree_->getClampingThresMaxLog());
+      tree_->setNodeValue(points(i, 0), points(i, 1), points(i, 2),
+                          tree_->getClampingThresMaxLog());
 }
 
 void OccupancyMap::setFree(const PointsRef& points) {
   for (Eigen::Index i = 0; i < points.rows(); ++i)
     if (finiteRow(points, i))
-      tree_->setNodeValue(points(i, 0), points(i, 1), points(i, 2), tree_->getClampingThresMinLog());
+      tree_->setNodeValue(points(i, 0), points(i, 1), points(i, 2),
+                          tree_->getClampingThresMinLog());
 }
 
 void OccupancyMap::setOccupiedKeys(const Keys& keys) {
@@ -221,7 +223,8 @@ std::pair<Eigen::Vector3d, Eigen::Vector3d> OccupancyMap::bounds() const {
 bool OccupancyMap::castRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
                            double max_range, bool ignore_unknown, Eigen::Vector3d& end) const {
   octomap::point3d e;
-  const bool hit = tree_->castRay(toPoint(origin), toPoint(direction), e, ignore_unknown, max_range);
+  const bool hit =
+      tree_->castRay(toPoint(origin), toPoint(direction), e, ignore_unknown, max_range);
   end = Eigen::Vector3d(e.x(), e.y(), e.z());
   return hit;
 }

@@ -175,7 +175,8 @@ void castMany(const PointsRef& origins, const PointsRef& directions, int threads
   for (Eigen::Index i = 0; i < n; ++i) {
     const Eigen::Index o = one_origin ? 0 : i;
     const octomap::point3d origin(float(origins(o, 0)), float(origins(o, 1)), float(origins(o, 2)));
-    const octomap::point3d dir(float(directions(i, 0)), float(directions(i, 1)), float(directions(i, 2)));
+    const octomap::point3d dir(float(directions(i, 0)), float(directions(i, 1)),
+                               float(directions(i, 2)));
     octomap::point3d end;
     out.hit[i] = cast_one(origin, dir, end) ? 1 : 0;
     out.end[3 * i] = end.x(), out.end[3 * i + 1] = end.y(), out.end[3 * i + 2] = end.z();
@@ -192,9 +193,8 @@ void DenseGrid::castRays(const PointsRef& origins, const PointsRef& directions, 
            });
 }
 
-void castRaysOcTree(const OccupancyMap& map, const PointsRef& origins,
-                    const PointsRef& directions, double max_range, bool ignore_unknown,
-                    int threads, DenseGrid::RayHits out) {
+void castRaysOcTree(const OccupancyMap& map, const PointsRef& origins, const PointsRef& directions,
+                    double max_range, bool ignore_unknown, int threads, DenseGrid::RayHits out) {
   const octomap::OcTree& tree = map.tree();
   castMany(origins, directions, threads, out,
            [&](const octomap::point3d& o, const octomap::point3d& d, octomap::point3d& e) {

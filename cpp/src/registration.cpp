@@ -26,8 +26,8 @@ bool finite(const float* p) {
   return std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
 }
 
-void check(const PointsFRef& source, const std::vector<int64_t>& offsets,
-           const PointsRef& origins, const AlignParams& p) {
+void check(const PointsFRef& source, const std::vector<int64_t>& offsets, const PointsRef& origins,
+           const AlignParams& p) {
   auto fail = [](const std::string& what) {
     throw std::invalid_argument("align_objects: " + what);
   };
@@ -137,8 +137,7 @@ Fit alignOne(int64_t k, const PointsFRef& source, int64_t b, int64_t e, const Ei
     pcl::PointXYZ pt(m.x(), m.y(), m.z());
     if (tree->nearestKSearch(pt, 1, nn, nn_d2) > 0 && nn_d2[0] <= r2) ++inliers;
   }
-  return {t.cast<double>(), f == std::numeric_limits<double>::max() ? kInf : f, converged,
-          inliers};
+  return {t.cast<double>(), f == std::numeric_limits<double>::max() ? kInf : f, converged, inliers};
 }
 
 }  // namespace

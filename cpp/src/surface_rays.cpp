@@ -42,8 +42,8 @@ SurfelField::SurfelField(const DenseGrid& grid, const PointsRef& centres,
   for (Eigen::Index i = 0; i < centres.rows(); ++i) {
     octomap::OcTreeKey k;
     if (!grid.coordToKeyChecked(toPoint(centres.row(i)), k) || !grid.inside(k)) continue;
-    row_[size_t(k[0] - lo[0]) + size_t(dims[0]) * (size_t(k[1] - lo[1]) +
-                                                   size_t(dims[1]) * size_t(k[2] - lo[2]))] =
+    row_[size_t(k[0] - lo[0]) +
+         size_t(dims[0]) * (size_t(k[1] - lo[1]) + size_t(dims[1]) * size_t(k[2] - lo[2]))] =
         int32_t(i);
   }
 }

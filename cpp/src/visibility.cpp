@@ -5,7 +5,6 @@
 #include <stdexcept>
 
 #include "ess/occupancy_map.hpp"
-
 #include "ess/parallel.hpp"
 
 namespace ess {
@@ -84,12 +83,9 @@ std::vector<std::vector<int64_t>> visibleTargets(const DenseGrid& grid, const Po
   return out;
 }
 
-std::vector<std::vector<int64_t>> forwardVisibleTargets(const DenseGrid& grid,
-                                                        const PointsRef& positions,
-                                                        const PointsRef& targets,
-                                                        const PointsRef& directions,
-                                                        const VisibilityParams& params,
-                                                        int threads) {
+std::vector<std::vector<int64_t>> forwardVisibleTargets(
+    const DenseGrid& grid, const PointsRef& positions, const PointsRef& targets,
+    const PointsRef& directions, const VisibilityParams& params, int threads) {
   // Targets by their dense-grid key, sorted, to map a hit voxel back to its target index.
   std::vector<std::pair<uint64_t, int64_t>> by_key(targets.rows());
   auto pack = [](const octomap::OcTreeKey& k) {
@@ -126,7 +122,8 @@ std::vector<std::vector<int64_t>> forwardVisibleTargets(const DenseGrid& grid,
 }
 
 Points sphereDirections(double h_step_deg, double v_step_deg, double v_max_deg) {
-  if (!(h_step_deg > 0) || !(v_step_deg > 0)) throw std::invalid_argument("angular steps must be > 0");
+  if (!(h_step_deg > 0) || !(v_step_deg > 0))
+    throw std::invalid_argument("angular steps must be > 0");
   std::vector<Eigen::Vector3d> dirs;
   const int nh = int(std::round(360.0 / h_step_deg));
   for (double phi = 0.0; phi <= v_max_deg + 1e-9; phi += v_step_deg) {

@@ -35,7 +35,7 @@ bool overlaps(const Triangle& t, const Vec3& c) {
     if (std::max({v[0][a], v[1][a], v[2][a]}) < -0.5) return false;
   }
   if (std::abs(t.n.dot(v[0])) > t.n_rad) return false;  // the triangle's plane
-  for (int a = 0; a < 3; ++a) {                           // the 9 edge × axis directions
+  for (int a = 0; a < 3; ++a) {                         // the 9 edge × axis directions
     for (int j = 0; j < 3; ++j) {
       Vec3 axis = Vec3::Zero();
       axis[(a + 1) % 3] = -t.e[j][(a + 2) % 3];
@@ -120,8 +120,10 @@ Keys voxelizeTriangles(const PointsRef& vertices, const FacesRef& faces, double 
   for (int64_t f = 0; f < faces.rows(); ++f)
     for (int a = 0; a < 3; ++a)
       if (faces(f, a) < 0 || faces(f, a) >= nv)
-        throw std::invalid_argument("face " + std::to_string(f) + " has a vertex index out of "
-                                    "range [0, " + std::to_string(nv) + ")");
+        throw std::invalid_argument("face " + std::to_string(f) +
+                                    " has a vertex index out of "
+                                    "range [0, " +
+                                    std::to_string(nv) + ")");
 
   std::vector<std::vector<uint64_t>> parts;
 #pragma omp parallel

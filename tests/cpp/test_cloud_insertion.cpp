@@ -121,7 +121,8 @@ TEST(CloudInsertion, PointsBeyondMaxRangeOnlyFreeSpace) {
 
 TEST(CloudInsertion, EmptyCloudChangesNothing) {
   OccupancyMap map(0.1);
-  EXPECT_EQ(map.insertPointCloudParallel(Points(0, 3), Eigen::Vector3d::Zero(), 5.0, 2).dropped, 0u);
+  EXPECT_EQ(map.insertPointCloudParallel(Points(0, 3), Eigen::Vector3d::Zero(), 5.0, 2).dropped,
+            0u);
   EXPECT_EQ(map.numLeafNodes(), 0u);
 }
 

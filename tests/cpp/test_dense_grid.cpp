@@ -37,7 +37,8 @@ double minTieGap(const octomap::point3d& origin, const octomap::point3d& dir, do
   double gap = 1e300;
   for (int s = 0; s < steps; ++s) {
     int a = 0;
-    for (int i = 1; i < 3; ++i) if (t_max[i] < t_max[a]) a = i;
+    for (int i = 1; i < 3; ++i)
+      if (t_max[i] < t_max[a]) a = i;
     for (int i = 0; i < 3; ++i)
       if (i != a) gap = std::min(gap, std::fabs(t_max[i] - t_max[a]) / res);
     t_max[a] += t_delta[a];

@@ -101,9 +101,8 @@ TEST(Grid2D, InflationDiskExact) {
   g.set(0, 6, U);
   const Grid2D a = g.inflated(1.0);  // 2 cells: 13-cell disk, clipped at the corner
   const std::vector<std::vector<uint8_t>> expected = {
-      {F, F, F, F, O, O, O}, {F, F, F, O, F, O, O}, {F, F, O, O, O, F, O},
-      {F, O, O, O, O, O, F}, {F, F, O, O, O, F, F}, {F, F, F, O, F, F, F},
-      {U, F, F, F, F, F, F},
+      {F, F, F, F, O, O, O}, {F, F, F, O, F, O, O}, {F, F, O, O, O, F, O}, {F, O, O, O, O, O, F},
+      {F, F, O, O, O, F, F}, {F, F, F, O, F, F, F}, {U, F, F, F, F, F, F},
   };
   EXPECT_EQ(rowsOf(a), expected);
   auto with_unknown = expected;
@@ -237,7 +236,7 @@ TEST(Grid2D, VisitedCellsMinRangeExact) {
   using V = std::vector<int64_t>;
   EXPECT_EQ(g.visitedCells(2, 0, rays, 0.0), (V{0, 1, 2, 3, 4, 5}));
   EXPECT_EQ(g.visitedCells(2, 0, rays, 0.3), (V{0, 1, 2, 3, 4, 5}));  // at, not closer
-  EXPECT_EQ(g.visitedCells(2, 0, rays, 0.35), (V{0, 1, 2}));         // that ray is dropped
+  EXPECT_EQ(g.visitedCells(2, 0, rays, 0.35), (V{0, 1, 2}));          // that ray is dropped
   // Near cells on rays whose obstacle is beyond the minimum range are kept.
   EXPECT_EQ(g.visitedCells(2, 0, rays, 0.25), (V{0, 1, 2, 3, 4, 5}));
   // A ray that ends before the obstacle keeps all its cells.

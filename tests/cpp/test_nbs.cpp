@@ -2,7 +2,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-
 #include <cmath>
 #include <stdexcept>
 #include <vector>
@@ -173,9 +172,9 @@ TEST(NbsApproximateStatic, VisibleFaceOccupiedAirFreeBackUnknown) {
       EXPECT_EQ(stat.states(rows({vox(20, j, k)}))[0], ess::kOccupied);  // front
       EXPECT_EQ(stat.states(rows({vox(24, j, k)}))[0], ess::kUnknown);   // back
     }
-  EXPECT_EQ(stateAt(stat, 1.55, -0.05, 0.25), ess::kFree);      // air in front of the box
-  EXPECT_EQ(stateAt(stat, 3.05, -0.05, 0.25), ess::kUnknown);   // behind it
-  EXPECT_EQ(stateAt(stat, 1.05, -0.05, 0.25), ess::kFree);  // the rays cross it: freed
+  EXPECT_EQ(stateAt(stat, 1.55, -0.05, 0.25), ess::kFree);     // air in front of the box
+  EXPECT_EQ(stateAt(stat, 3.05, -0.05, 0.25), ess::kUnknown);  // behind it
+  EXPECT_EQ(stateAt(stat, 1.05, -0.05, 0.25), ess::kFree);     // the rays cross it: freed
   for (const int8_t st : stat.states(centres)) ASSERT_NE(st, ess::kFree);  // no surface carved
   // The same scan again adds nothing.
   const ess::ApproxStats again = ess::approximateStatic(stat, g, centres, sp, 0.6, 60.0, 30.0);

@@ -1,11 +1,11 @@
 // ess::nearestDistances against brute force on random data, and its edge cases.
-#include "ess/nearest.hpp"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
 #include <random>
+
+#include "ess/nearest.hpp"
 
 namespace {
 

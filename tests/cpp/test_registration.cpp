@@ -1,7 +1,5 @@
 // ess::alignObjects: a known shift and yaw recovered, neighbours in the crop, too few points,
 // empty sources, thinning, crop counts and malformed input.
-#include "ess/registration.hpp"
-
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -10,6 +8,8 @@
 #include <limits>
 #include <random>
 #include <stdexcept>
+
+#include "ess/registration.hpp"
 
 namespace {
 
@@ -108,8 +108,8 @@ TEST(AlignObjects, NeighboursInTheCropDoNotDragAnObject) {
   origins << kPivot.transpose(), pivot1.transpose();
   ess::AlignParams p;
   p.threads = 2;
-  const ess::AlignResult r = ess::alignObjects(toCloud(ref), {0, n0, int64_t(ref.size())}, origins,
-                                               toCloud(seen), p);
+  const ess::AlignResult r =
+      ess::alignObjects(toCloud(ref), {0, n0, int64_t(ref.size())}, origins, toCloud(seen), p);
   expectPose(r, 0, t, yaw);
   expectPose(r, 1, Vec3::Zero(), 0.0);
 }
@@ -125,8 +125,8 @@ TEST(AlignObjects, InliersCountTheObjectPointsSeenWhereICPPutThem) {
   origins.row(0) = kPivot.transpose();
   ess::AlignParams p;
   p.correspondence_schedule_m = {0.03};
-  const ess::AlignResult r = ess::alignObjects(toCloud(ref), {0, int64_t(ref.size())}, origins,
-                                               toCloud(seen), p);
+  const ess::AlignResult r =
+      ess::alignObjects(toCloud(ref), {0, int64_t(ref.size())}, origins, toCloud(seen), p);
   // Brute force: the reference moved by the result, each point's nearest gathered point.
   const Eigen::Matrix4d& m = r.transforms[0];
   int64_t want = 0;
@@ -137,8 +137,8 @@ TEST(AlignObjects, InliersCountTheObjectPointsSeenWhereICPPutThem) {
     want += best <= 0.02 * 0.02;
   }
   EXPECT_NEAR(double(r.inliers[0]), double(want), 3.0);  // float rounding at the 2 cm edge
-  EXPECT_GT(r.inliers[0], int64_t(ref.size()) / 10);      // the top is seen ...
-  EXPECT_LT(r.inliers[0], int64_t(ref.size()) / 2);       // ... the sides are not
+  EXPECT_GT(r.inliers[0], int64_t(ref.size()) / 10);     // the top is seen ...
+  EXPECT_LT(r.inliers[0], int64_t(ref.size()) / 2);      // ... the sides are not
   p.inlier_m = 1.0;  // every point is within a metre of the crop
   EXPECT_EQ(ess::alignObjects(toCloud(ref), {0, int64_t(ref.size())}, origins, toCloud(seen), p)
                 .inliers[0],
@@ -176,7 +176,8 @@ TEST(AlignObjects, EmptySourceIsNotAligned) {
   expectPose(r, 1, Vec3::Zero(), 0.0);
   // No objects at all, and an empty target.
   EXPECT_TRUE(ess::alignObjects(ess::PointsF(0, 3), {0}, ess::Points(0, 3), toCloud(ref),
-                                ess::AlignParams()).transforms.empty());
+                                ess::AlignParams())
+                  .transforms.empty());
   const ess::AlignResult e = ess::alignObjects(toCloud(ref), {0, 0, n, n}, origins,
                                                ess::PointsF(0, 3), ess::AlignParams());
   EXPECT_FALSE(e.converged[1]);
@@ -197,8 +198,8 @@ TEST(AlignObjects, CropCountsTheFiniteTargetPointsInTheGrownBox) {
   p.crop_margin_m = 0.7;
   p.correspondence_schedule_m = {0.05};
   p.max_iterations = 1;
-  const ess::AlignResult r = ess::alignObjects(toCloud(ref), {0, int64_t(ref.size())}, origins,
-                                               target, p);
+  const ess::AlignResult r =
+      ess::alignObjects(toCloud(ref), {0, int64_t(ref.size())}, origins, target, p);
   const ess::PointsF src = toCloud(ref);
   const Vec3 lo = src.colwise().minCoeff().cast<double>().transpose() - Vec3::Constant(0.7);
   const Vec3 hi = src.colwise().maxCoeff().cast<double>().transpose() + Vec3::Constant(0.7);

@@ -38,8 +38,8 @@ Cast castOne(const ess::SurfelField& f, const Eigen::Vector3d& o, const Eigen::V
 TEST(SurfelField, RaysEndOnThePlaneCentroidOrEntryFace) {
   // Three voxels at x in [1.0, 1.1): a plane x = 1.07, two points with centroid x = 1.02,
   // no points at all.
-  const std::vector<Eigen::Vector3d> centres = {{1.05, 0.05, 0.05}, {1.05, 1.05, 0.05},
-                                                {1.05, 2.05, 0.05}};
+  const std::vector<Eigen::Vector3d> centres = {
+      {1.05, 0.05, 0.05}, {1.05, 1.05, 0.05}, {1.05, 2.05, 0.05}};
   ess::OccupancyMap map(0.1);
   map.setOccupied(rows(centres));
   const ess::DenseGrid grid = ess::DenseGrid::fromMap(map);

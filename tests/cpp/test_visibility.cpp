@@ -55,15 +55,14 @@ TEST(Visibility, OccluderHidesTheWallBehindIt) {
   const auto dense = ess::visibleTargets(grid, sp, s.targets, p)[0];
   const auto ref = ess::visibleTargets(grid, sp, s.targets, p, &s.map)[0];
   EXPECT_EQ(dense, ref);
-  EXPECT_TRUE(contains(dense, s.index(1.55, 0.05, 0.05)));   // occluder's front
-  EXPECT_FALSE(contains(dense, s.index(3.05, 0.05, 0.05)));  // wall right behind it
-  EXPECT_TRUE(contains(dense, s.index(3.05, 1.55, 0.05)));   // wall off to the side
-  EXPECT_FALSE(contains(dense, s.index(0.05, 0.25, 0.35)));  // nearer than min range
-  EXPECT_FALSE(contains(dense, s.index(0.05, 0.05, -1.55))); // in the nadir cone
+  EXPECT_TRUE(contains(dense, s.index(1.55, 0.05, 0.05)));    // occluder's front
+  EXPECT_FALSE(contains(dense, s.index(3.05, 0.05, 0.05)));   // wall right behind it
+  EXPECT_TRUE(contains(dense, s.index(3.05, 1.55, 0.05)));    // wall off to the side
+  EXPECT_FALSE(contains(dense, s.index(0.05, 0.25, 0.35)));   // nearer than min range
+  EXPECT_FALSE(contains(dense, s.index(0.05, 0.05, -1.55)));  // in the nadir cone
   // The wall's shadow: the occluder (0.4 m at 1.5 m) covers about 0.8 m of the wall at 3 m.
   int hidden = 0;
-  for (int j = -20; j < 20; ++j)
-    hidden += !contains(dense, s.index(3.05, 0.1 * j + 0.05, 0.05));
+  for (int j = -20; j < 20; ++j) hidden += !contains(dense, s.index(3.05, 0.1 * j + 0.05, 0.05));
   EXPECT_GE(hidden, 7);
   EXPECT_LE(hidden, 10);
   p.nadir_exclusion_deg = 0.0;

@@ -30,8 +30,8 @@ void box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, Points& v, Faces&
   for (int i = 0; i < 8; ++i)
     v.row(i) << (i & 1 ? hi : lo).x(), (i & 2 ? hi : lo).y(), (i & 4 ? hi : lo).z();
   f.resize(12, 3);
-  f << 0, 1, 3, 0, 3, 2, 4, 5, 7, 4, 7, 6, 0, 1, 5, 0, 5, 4, 2, 3, 7, 2, 7, 6, 0, 2, 6, 0, 6, 4,
-      1, 3, 7, 1, 7, 5;
+  f << 0, 1, 3, 0, 3, 2, 4, 5, 7, 4, 7, 6, 0, 1, 5, 0, 5, 4, 2, 3, 7, 2, 7, 6, 0, 2, 6, 0, 6, 4, 1,
+      3, 7, 1, 7, 5;
 }
 
 Keys oneTriangle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,

@@ -1,12 +1,12 @@
 // ess::XYBuckets: every finite point once, in its own cell, in increasing order, the same on
 // any thread count; crops equal to a brute-force box test.
-#include "ess/xy_buckets.hpp"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
 #include <random>
+
+#include "ess/xy_buckets.hpp"
 
 namespace {
 
@@ -46,7 +46,7 @@ TEST(XYBuckets, CropsMatchABruteForceBoxTest) {
   const ess::PointsF p = randomCloud(30000, 2);
   const ess::XYBuckets b(p, 0.7, 0);
   const Eigen::Vector3d boxes[3][2] = {{{-1.0, -0.5, -0.2}, {2.5, 1.5, 1.0}},
-                                       {{-20, -20, -20}, {20, 20, 20}},    // all of it
+                                       {{-20, -20, -20}, {20, 20, 20}},  // all of it
                                        {{30, 30, 0}, {31, 31, 1}}};      // none of it
   for (const auto& box : boxes) {
     const std::vector<uint32_t> got = b.crop(box[0], box[1]);

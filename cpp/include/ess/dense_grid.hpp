@@ -111,8 +111,7 @@ class DenseGrid {
 };
 
 // The reference: the same batch through OcTree::castRay.
-void castRaysOcTree(const OccupancyMap& map, const PointsRef& origins,
-                    const PointsRef& directions, double max_range, bool ignore_unknown,
-                    int threads, DenseGrid::RayHits out);
+void castRaysOcTree(const OccupancyMap& map, const PointsRef& origins, const PointsRef& directions,
+                    double max_range, bool ignore_unknown, int threads, DenseGrid::RayHits out);
 
 }  // namespace ess

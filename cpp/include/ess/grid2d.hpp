@@ -91,8 +91,7 @@ class Grid2D {
   Eigen::MatrixXd pairwiseDistances(const CellsRef& cells) const;
 
   // §3.3.2: flat indices (sorted, unique) of the cells the rays visit from (x, y).
-  std::vector<int64_t> visitedCells(int x, int y, const RayOffsets& rays,
-                                    double min_range) const;
+  std::vector<int64_t> visitedCells(int x, int y, const RayOffsets& rays, double min_range) const;
   std::vector<std::vector<int64_t>> visitedCellsBatch(const CellsRef& positions,
                                                       const RayOffsets& rays,
                                                       double min_range) const;

@@ -23,11 +23,10 @@ namespace ess {
 // copy and its reordered copy, ~40 B per point: ~1.2 GB for 30 M points); the queries are
 // read in place, in the order of an x-y bucketing of them (4 B per query).
 void nearestDistances(const PointsFRef& queries, const PointsFRef& cloud, float* out,
-                      int threads = 0,
-                      float max_distance = std::numeric_limits<float>::infinity());
+                      int threads = 0, float max_distance = std::numeric_limits<float>::infinity());
 
-std::vector<float> nearestDistances(
-    const PointsFRef& queries, const PointsFRef& cloud, int threads = 0,
-    float max_distance = std::numeric_limits<float>::infinity());
+std::vector<float> nearestDistances(const PointsFRef& queries, const PointsFRef& cloud,
+                                    int threads = 0,
+                                    float max_distance = std::numeric_limits<float>::infinity());
 
 }  // namespace ess

@@ -62,8 +62,8 @@ class OccupancyMap {
   std::pair<Eigen::Vector3d, Eigen::Vector3d> bounds() const;
 
   // OctoMap's own castRay (the reference for the dense traversal).
-  bool castRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
-               double max_range, bool ignore_unknown, Eigen::Vector3d& end) const;
+  bool castRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double max_range,
+               bool ignore_unknown, Eigen::Vector3d& end) const;
 
   const octomap::OcTree& tree() const { return *tree_; }
   octomap::OcTree& tree() { return *tree_; }

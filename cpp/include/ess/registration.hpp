@@ -47,7 +47,7 @@ struct AlignResult {
   // point of the (thinned) crop within inlier_m; 0 when not aligned. Counted on the crop's
   // own k-d tree, so no search over the whole gathered cloud is needed.
   std::vector<int64_t> inliers;
-  std::vector<bool> converged;         // every stage converged (PCL's hasConverged)
+  std::vector<bool> converged;  // every stage converged (PCL's hasConverged)
 };
 
 // Aligns each object's reference points into the target cloud cropped around them.
