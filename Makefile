@@ -19,7 +19,7 @@ comma := ,
 ROS_EXTRA := $(if $(ROS_DISTRO),,$(comma)ros)
 NAV2_BUILD := build/nav2_msgs
 
-.PHONY: install apt venv ros test ctest pytest demo bench clean
+.PHONY: install apt venv ros test ctest pytest lint demo bench clean
 
 install: apt venv
 	CMAKE_BUILD_PARALLEL_LEVEL=$(JOBS) $(PIP) install --no-build-isolation -q '.[test,study$(ROS_EXTRA)]'
@@ -57,6 +57,16 @@ ctest:
 
 pytest:
 	$(PY) -m pytest -q tests/python
+
+# The linters the project configures (pyproject.toml [tool.ruff], .clang-format), pinned so
+# that CI and every machine agree on the style.
+LINT_WHEELS := ruff==0.17.7 clang-format==19.1.7
+CXX_SOURCES = $(shell git ls-files 'cpp/*.cpp' 'cpp/*.hpp' 'tests/cpp/*.cpp' 'tests/cpp/*.hpp')
+
+lint: apt venv
+	@$(PIP) install -q $(LINT_WHEELS)
+	$(VENV)/bin/ruff check python tests benchmarks
+	$(VENV)/bin/clang-format --dry-run -Werror --style=file $(CXX_SOURCES)
 
 demo: install
 	$(VENV)/bin/ess demo
