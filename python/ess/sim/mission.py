@@ -55,6 +55,7 @@ class SimMission:
         self.journal = Journal(self.out / "journal.jsonl")
         self.robot = SimRobot(truth, config, self.rng, PlyWriter(self.out / "tls.ply", scans=True),
                               PlyWriter(self.out / "lidar.ply"), blockers)
+        self.robot.journal = self.journal  # the simulator's own events (faults) go in it too
         if joy_events:
             self.robot.operator = ScriptedOperator(joy_events, Teleop(config.teleop),
                                                    self.robot)
