@@ -33,6 +33,16 @@ void define_occupancy_map(py::module_& m) {
                   py::call_guard<py::gil_scoped_release>())
       .def("write", &OccupancyMap::write, py::arg("path"), py::call_guard<py::gil_scoped_release>())
       .def_property_readonly("resolution", &OccupancyMap::resolution)
+      .def(py::pickle(  // a mission's checkpoint: the same map, bit for bit
+          [](const OccupancyMap& self) {
+            std::string bytes;
+            {
+              py::gil_scoped_release release;
+              bytes = self.toBytes();
+            }
+            return py::bytes(bytes);
+          },
+          [](const py::bytes& bytes) { return OccupancyMap::fromBytes(std::string(bytes)); }))
       .def("num_leaf_nodes", &OccupancyMap::numLeafNodes)
       .def("insert_point_cloud", &OccupancyMap::insertPointCloud, py::arg("points"),
            py::arg("origin"), py::arg("max_range") = -1.0, py::arg("lazy_eval") = false,

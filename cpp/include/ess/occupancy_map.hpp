@@ -26,6 +26,13 @@ class OccupancyMap {
   // Writes by extension (.bt or .ot) to a temporary name, then renames it into place.
   void write(const std::string& path) const;
 
+  // The whole map as bytes, for a mission's checkpoint: the sensor model (hit, miss,
+  // threshold, clamping) and OctoMap's full format (.ot: every node's log-odds, stale inner
+  // nodes as they are), so fromBytes(toBytes()) goes on exactly as this map would.
+  std::string toBytes() const;
+  // Throws std::runtime_error on bytes toBytes() did not write (or that were cut short).
+  static OccupancyMap fromBytes(const std::string& bytes);
+
   double resolution() const { return tree_->getResolution(); }
   size_t numLeafNodes() const { return tree_->getNumLeafNodes(); }
 
