@@ -14,3 +14,10 @@ progress_timeout_s: 30.0      # distance remaining not down by progress_min_m fo
 progress_min_m: 0.5           #   = stuck (Nav2's own progress checker gives up after 10 s)
 max_recoveries: 4             # more recoveries than this = stuck: backtracking to a known
                               #   free checkpoint beats Nav2's 6 retries in a cluttered hall
+# A scan that never finishes: neither the scanner nor the operator (A) says it is done (the
+# TLS hung, the operator walked away). 900 s is 5× the BLK360's medium scan (180 s) and 3× its
+# high mode (290 s): no real scan takes that long, and a mission loses at most 15 minutes.
+scan_timeout_s: 900.0         # null: wait for ever (the pre-fault behaviour)
+on_scan_timeout: continue     # continue: a `scan_timeout` line, then on to the next SP as if
+                              #   the scan had finished (its data may be missing); end: the
+                              #   experiment ends there (END_OF_EXPERIMENT, home)

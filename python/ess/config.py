@@ -151,6 +151,8 @@ class ControlConfig:
     progress_timeout_s: float = _rule(gt=0)
     progress_min_m: float = _rule(ge=0)
     max_recoveries: int = _rule(ge=0)
+    scan_timeout_s: float | None = _rule(gt=0)  # a scan not finished by then is given up
+    on_scan_timeout: Literal["continue", "end"]  # ... and the mission goes on, or ends
 
 
 @dataclass(frozen=True)
@@ -256,6 +258,130 @@ class FrontierConfig:
 
 
 @dataclass(frozen=True)
+class NavAbortFault:
+    """The navigation aborts a goal on the way (Nav2: the controller or planner gives up)."""
+
+    probability: float = _rule(ge=0, le=1)  # per goal sent
+    goals: tuple[int, ...] = _rule(ge=1)  # and these goals (1 = the first one sent)
+
+
+@dataclass(frozen=True)
+class StuckFault:
+    """The robot stops moving on the way (a cable, a pallet edge) while the stack tries on."""
+
+    probability: float = _rule(ge=0, le=1)  # per goal sent
+    goals: tuple[int, ...] = _rule(ge=1)  # and these goals
+    for_s: float = _rule(gt=0)  # how long it cannot move
+    reported: bool  # the navigation says so after robot.stuck_timeout_s (Nav2's checker)
+
+
+@dataclass(frozen=True)
+class BlockedGoalFault:
+    """An object that is not in the twin (a pallet, a parked forklift) stands on the goal."""
+
+    probability: float = _rule(ge=0, le=1)  # per goal sent
+    goals: tuple[int, ...] = _rule(ge=1)  # and these goals
+    radius_m: float = _rule(gt=0)  # a vertical cylinder this wide ...
+    height_m: float = _rule(gt=0)  # ... and this tall
+
+
+@dataclass(frozen=True)
+class ScanHangFault:
+    """The TLS never reports the end of a scan and the operator never presses A."""
+
+    probability: float = _rule(ge=0, le=1)  # per scan
+    scans: tuple[int, ...] = _rule(ge=1)  # and these scans (1 = the first)
+
+
+@dataclass(frozen=True)
+class LidarDropoutFault:
+    """LiDAR clouds that never arrive (a driver or network hiccup)."""
+
+    probability: float = _rule(ge=0, le=1)  # per cloud
+    at_s: tuple[float, ...] = _rule(ge=0)  # and none from each of these times ...
+    for_s: float = _rule(gt=0)  # ... for this long
+
+
+@dataclass(frozen=True)
+class BadPointsFault:
+    """Clouds with NaN/Inf points (the driver's no-return pixels, a corrupted packet)."""
+
+    probability: float = _rule(ge=0, le=1)  # per cloud
+    fraction: float = _rule(gt=0, le=10)  # extra non-finite points, as a share of its points
+
+
+@dataclass(frozen=True)
+class LocalisationFault:
+    """The believed pose drifts and jumps (x, y, z, yaw); the maps are built from it."""
+
+    drift_xy_m_per_min: float = _rule(ge=0)  # in a direction drawn once
+    drift_z_m_per_min: float  # signed
+    drift_yaw_deg_per_min: float  # signed
+    max_drift_xy_m: float = _rule(ge=0)  # the drift grows up to these and stays there
+    max_drift_z_m: float = _rule(ge=0)
+    max_drift_yaw_deg: float = _rule(ge=0)
+    jump_at_s: tuple[float, ...] = _rule(ge=0)  # sudden jumps at these times, each by:
+    jump_xy_m: float = _rule(ge=0)  # this far in a direction drawn per jump
+    jump_z_m: float  # signed
+    jump_yaw_deg: float  # signed
+
+
+@dataclass(frozen=True)
+class TeleopFault:
+    """The operator takes the game pad at random times: LT (stop) or a bumper (drive)."""
+
+    per_hour: float = _rule(ge=0)  # interventions per hour of mission (Poisson)
+    at_s: tuple[float, ...] = _rule(ge=0)  # and at these times
+    for_s: float = _rule(gt=0)  # each one this long
+    drive_share: float = _rule(ge=0, le=1)  # the share that drives (bumper + stick)
+
+
+@dataclass(frozen=True)
+class FaultsConfig:
+    """Faults the simulator injects (ess.sim.faults); config/faults.yaml has the reasons."""
+
+    nav_abort: NavAbortFault
+    stuck: StuckFault
+    blocked_goal: BlockedGoalFault
+    scan_hang: ScanHangFault
+    lidar_dropout: LidarDropoutFault
+    bad_points: BadPointsFault
+    localisation: LocalisationFault
+    teleop: TeleopFault
+
+    @property
+    def enabled(self) -> bool:
+        """Whether any fault can happen (else the simulator runs exactly as without them)."""
+        f, loc = self, self.localisation
+        return bool(
+            f.nav_abort.probability or f.nav_abort.goals or f.stuck.probability or f.stuck.goals
+            or f.blocked_goal.probability or f.blocked_goal.goals or f.scan_hang.probability
+            or f.scan_hang.scans or f.lidar_dropout.probability or f.lidar_dropout.at_s
+            or f.bad_points.probability or f.teleop.per_hour or f.teleop.at_s
+            or (loc.drift_xy_m_per_min and loc.max_drift_xy_m)
+            or (loc.drift_z_m_per_min and loc.max_drift_z_m)
+            or (loc.drift_yaw_deg_per_min and loc.max_drift_yaw_deg)
+            or (loc.jump_at_s and (loc.jump_xy_m or loc.jump_z_m or loc.jump_yaw_deg)))
+
+
+@dataclass(frozen=True)
+class PeopleConfig:
+    """Moving people in the simulated hall (ess.sim.people); config/people.yaml has reasons."""
+
+    operator: bool  # an operator follows the robot (the reason for the 60° / 2 m filter)
+    operator_distance_m: float = _rule(gt=0)  # this far behind it, along its path
+    walkers: int = _rule(ge=0)  # people walking to and fro on routes across the hall
+    walker_speed_m_s: float = _rule(gt=0)
+    min_route_m: float = _rule(gt=0)  # a walker's route is at least this long
+    radius_m: float = _rule(gt=0)  # a person: a vertical cylinder this wide ...
+    height_m: float = _rule(gt=0)  # ... and this tall
+
+    @property
+    def enabled(self) -> bool:
+        return self.operator or self.walkers > 0
+
+
+@dataclass(frozen=True)
 class Config:
     planner: PlannerConfig
     robot: RobotConfig
@@ -268,12 +394,15 @@ class Config:
     mission: MissionConfig
     evaluation: EvaluationConfig
     frontier: FrontierConfig
+    faults: FaultsConfig
+    people: PeopleConfig
 
 
 SECTIONS = {"planner": PlannerConfig, "robot": RobotConfig, "nbs": NbsConfig, "tls": ScannerConfig,
             "lidar": ScannerConfig, "control": ControlConfig, "teleop": TeleopConfig,
             "ros": RosConfig, "mission": MissionConfig,
-            "evaluation": EvaluationConfig, "frontier": FrontierConfig}
+            "evaluation": EvaluationConfig, "frontier": FrontierConfig, "faults": FaultsConfig,
+            "people": PeopleConfig}
 _ORDERED = {ScannerConfig: [("min_range_m", "max_range_m"), ("v_min_deg", "v_max_deg")]}
 _LIMITS = {"gt": (operator.gt, ">"), "ge": (operator.ge, ">="), "le": (operator.le, "<=")}
 _CLI = "command line"
@@ -284,6 +413,15 @@ _ROS_NAMED = ("_topic", "_service", "_action", "_prefix", "_frame")
 def _keys(section: str) -> list[str]:
     names = [f.name for f in fields(SECTIONS[section])]  # scanners add two shorthands
     return names + ["preset", "angular_step_deg"] if section in ("tls", "lidar") else names
+
+
+def _group(section: str, key: str) -> Any:
+    """The dataclass of the nested group `key` of `section` (faults.stuck), or None."""
+    cls = SECTIONS[section]
+    if key not in {f.name for f in fields(cls)}:
+        return None
+    tp = typing.get_type_hints(cls)[key]
+    return tp if dataclasses.is_dataclass(tp) else None
 
 
 class _Bad(Exception):
@@ -306,6 +444,17 @@ def _convert(v: Any, tp: Any, meta: Mapping) -> Any:
             return None if v is None else _convert(v, args[0], meta)
         except _Bad as bad:
             raise _Bad(f"{bad} or null") from None
+    if origin is tuple and len(args) == 2 and args[1] is Ellipsis:  # a list of any length
+        try:
+            _convert(None, args[0], meta)
+        except _Bad as bad:
+            each = f"a list (each {bad})"
+        if not isinstance(v, (list, tuple)):
+            raise _Bad(each)
+        try:
+            return tuple(sorted(_convert(x, args[0], meta) for x in v))
+        except _Bad:
+            raise _Bad(each) from None
     if origin is tuple:
         if (isinstance(v, (list, tuple)) and len(v) == len(args) and all(map(_number, v))
                 and all(a < b for a, b in zip(v, v[1:]))):
@@ -328,9 +477,22 @@ def _convert(v: Any, tp: Any, meta: Mapping) -> Any:
 
 def _build(section: str, values: dict, sources: dict) -> Any:
     """The section's dataclass; `sources` maps each key to (file, order in which it was set)."""
-    cls = SECTIONS[section]
+    return _build_class(SECTIONS[section], section, values, sources)
+
+
+def _build_class(cls: Any, section: str, values: dict, sources: dict) -> Any:
+    """`cls` from `values`; a field that is itself a dataclass (a group, faults.stuck) is
+    built from the keys 'group.key'. `section` is the dotted name for messages."""
     hints, kw = typing.get_type_hints(cls), {}
     for f in fields(cls):
+        if dataclasses.is_dataclass(hints[f.name]):
+            pre = f.name + "."
+            kw[f.name] = _build_class(hints[f.name], section + "." + f.name,
+                                      {k[len(pre):]: v for k, v in values.items()
+                                       if k.startswith(pre)},
+                                      {k[len(pre):]: v for k, v in sources.items()
+                                       if k.startswith(pre)})
+            continue
         if f.name not in values:
             raise InputError("missing key (the bundled defaults are incomplete)",
                              path=config_path(), field=f"{section}.{f.name}")
@@ -384,6 +546,23 @@ class _Layers:
         self.presets, self.presets_path, self._order = presets, presets_path, itertools.count()
 
     def set(self, section: str, key: str, value: Any, source: Any) -> None:
+        head, dot, sub = key.partition(".")
+        group = _group(section, head)
+        if group is not None:  # a nested group: {stuck: {for_s: 60}} or 'stuck.for_s'
+            if not dot:
+                if not isinstance(value, dict):
+                    raise InputError("expected a mapping of keys", path=source,
+                                     field=f"{section}.{key}")
+                for k, v in value.items():
+                    self.set(section, f"{head}.{k}", v, source)
+                return
+            names = [f.name for f in fields(group)]
+            if sub not in names:
+                raise InputError(f"unknown key; valid keys: {', '.join(names)}", path=source,
+                                 field=f"{section}.{key}")
+            self.values[section][key] = value
+            self.sources[section][key] = (source, next(self._order))
+            return
         if key not in _keys(section):
             raise InputError(f"unknown key; valid keys: {', '.join(_keys(section))}",
                              path=source, field=f"{section}.{key}")
@@ -427,7 +606,7 @@ def load_config(path: str | Path | None = None, overrides: Mapping | None = None
         raise InputError("expected a mapping with 'presets', 'tls', 'lidar'", path=scanners_path)
     layers = _Layers(scanners["presets"], scanners_path)
     for section in ("planner", "robot", "nbs", "control", "teleop", "ros", "mission",
-                    "evaluation", "frontier"):
+                    "evaluation", "frontier", "faults", "people"):
         layers.section(section, _read_yaml(config_path(f"{section}.yaml")),
                        config_path(f"{section}.yaml"))
     for section in ("tls", "lidar"):
@@ -458,10 +637,16 @@ def scanner_presets() -> list[str]:
     return list(_read_yaml(config_path("scanners.yaml"))["presets"])
 
 
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value):
+        return {f.name: _plain(getattr(value, f.name)) for f in fields(value)}
+    return [_plain(v) for v in value] if isinstance(value, tuple) else value
+
+
 def config_to_dict(config: Config) -> dict:
-    """Plain YAML-able sections (tuples become lists); load_config reads it back."""
-    return {s: {k: list(v) if isinstance(v, tuple) else v
-                for k, v in dataclasses.asdict(getattr(config, s)).items()} for s in SECTIONS}
+    """Plain YAML-able sections (tuples become lists, groups mappings); load_config reads it
+    back."""
+    return {s: _plain(getattr(config, s)) for s in SECTIONS}
 
 
 def save_config(config: Config, path: str | Path) -> Path:

@@ -7,6 +7,8 @@ with its cause to the journal. It knows neither the simulator nor ROS.
     IDLE --start--> SCANNING (the start is an SP) or READY_TO_MOVE
     SCANNING --scan finished--> READY_TO_MOVE (next SP, computed while the scan ran)
                               \\-> END_OF_EXPERIMENT (SP limit, time budget, NBS done)
+             --scan timeout (control.scan_timeout_s: no end, no A)--> as if finished, or
+                              END_OF_EXPERIMENT with control.on_scan_timeout: end
     READY_TO_MOVE --target confirmed--> MOVING;  --rejected--> STUCK
     MOVING --reached / reach timeout--> SCANNING;  --stuck reported--> STUCK
     STUCK --stop confirmed--> STOPPED --safe checkpoint confirmed--> GOING_BACK
@@ -75,6 +77,7 @@ class Controller:
         self.scan_phase = "PK"  # phase of the scan being taken
         self._interrupted: State | None = None  # what TELEOP interrupted
         self._entered = 0.0  # when the current state was entered
+        self._scan_started = 0.0  # when the scan being taken was started
         self._deadline = math.inf  # reach timeout of the current goal
         self._teleop_since = 0.0
         self._operator_a = False
@@ -97,6 +100,8 @@ class Controller:
             return self._deadline
         if self.state is State.STUCK:
             return self._entered + self.control.stop_timeout_s
+        if self.state is State.SCANNING and self.control.scan_timeout_s is not None:
+            return self._scan_started + self.control.scan_timeout_s
         return math.inf
 
     def start(self) -> None:
@@ -177,6 +182,7 @@ class Controller:
         z = self.phase.floor_z + self.config.tls.height_m
         extra = self.robot.scanner.start_scan((x, y, z)) or {}
         self._operator_a = False
+        self._scan_started = now
         self.scans += 1
         self.scan_phase = phase
         # clouds: how many the models were built from, so a replay can interleave them
@@ -230,12 +236,23 @@ class Controller:
             self.journal.write("part", t=now, **e)
 
     def _scanning(self, now: float) -> None:
+        cause = "scan finished"
         if not (self.robot.scanner.scan_finished() or self._operator_a):
-            return
+            timeout = self.control.scan_timeout_s
+            if timeout is None or now < self._scan_started + timeout:
+                return
+            # Neither the scanner nor the operator said it is done: give the scan up.
+            action = self.control.on_scan_timeout
+            self.journal.write("scan_timeout", index=self.scans, waited_s=now - self._scan_started,
+                               action=action, t=now)
+            cause = f"scan timeout: no end and no A after {timeout:.0f} s"
+            if action == "end" and self.over is None:
+                self.over = f"scan {self.scans} did not finish within {timeout:.0f} s"
+                self.next_target = None
         if self.over is None and now >= self.time_budget_s:
             self.over, self.next_target = f"time budget of {self.time_budget_s:.0f} s spent", None
         target, self.next_target = self.next_target, None
-        self._go_on(target, "scan finished")
+        self._go_on(target, cause)
 
     def _go_on(self, target: Target | None, cause: str) -> None:
         """To the next target, or, when there is none (self.over says why), home."""
