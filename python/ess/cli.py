@@ -102,8 +102,11 @@ def _parser() -> argparse.ArgumentParser:
                       help="SP order driven: improved (default) or the thesis' greedy one")
 
     sim = sub.add_parser("simulate", help="a whole mission (PK then NBS) in the simulator")
-    sim.add_argument("truth", type=Path, help="built world folder: the hall as it really is")
-    sim.add_argument("-o", "--output", type=Path, required=True, help="mission folder (new)")
+    sim.add_argument("truth", type=Path, nargs="?",
+                     help="built world folder: the hall as it really is")
+    sim.add_argument("-o", "--output", type=Path, help="mission folder (new)")
+    sim.add_argument("--resume", type=Path, metavar="MISSION_DIR",
+                     help="go on with a killed mission from its last scan (nothing else given)")
     sim.add_argument("--prior", type=Path, help="prior for the PK phase (default: the truth)")
     sim.add_argument("--pk-sps", type=int, help="PK scanning positions (0: no prior)")
     sim.add_argument("--max-sps", type=int,
@@ -114,7 +117,7 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--planner", choices=("ess", "frontier"),
                      help="ess: PK + NBS static scans; frontier: the LiDAR-only frontier "
                           "baseline of §4.1 (default: mission.planner of the config)")
-    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--seed", type=int, help="random seed (default 0)")
 
     info = sub.add_parser("map", help="OctoMap files").add_subparsers(dest="map_command",
                                                                       required=True)
@@ -229,17 +232,36 @@ def _cmd_plan(args) -> None:
 
 def _cmd_simulate(args) -> None:
     from ess.config import load_config
-    from ess.sim.simulate import simulate
+    from ess.sim.simulate import resume, simulate
 
-    overrides = {"nbs.max_sps": args.max_sps, "planner.seed": args.seed,
+    if args.resume is not None:
+        given = [f for f, v in (("TRUTH", args.truth), ("-o", args.output),
+                                ("--prior", args.prior), ("--pk-sps", args.pk_sps),
+                                ("--max-sps", args.max_sps), ("--config", args.config),
+                                ("--joy-script", args.joy_script), ("--planner", args.planner),
+                                ("--seed", args.seed)) if v is not None]
+        if given:
+            raise InputError(f"--resume goes on with the mission as it was started: "
+                             f"give no {', '.join(given)}", field="--resume")
+        reason = resume(args.resume)
+        print(f"mission stopped: {reason}")
+        print(f"mission folder: {args.resume} (journal.jsonl, coverage.png, static.bt, "
+              "tls.ply, ...)")
+        return
+    if args.truth is None or args.output is None:
+        raise InputError("give the truth world and -o MISSION_DIR (or --resume MISSION_DIR)",
+                         field="simulate")
+    overrides = {"nbs.max_sps": args.max_sps,
                  "mission.planner": args.planner}
     pk_sps = args.pk_sps
     if pk_sps is not None and pk_sps < 0:
         raise InputError(f"expected 0 or more, got {pk_sps}", field="--pk-sps")
     if pk_sps:
         overrides["planner.sps"] = pk_sps
+    seed = 0 if args.seed is None else args.seed
+    overrides["planner.seed"] = seed
     config = load_config(args.config, overrides)
-    reason = simulate(args.truth, args.output, config, args.prior, args.seed,
+    reason = simulate(args.truth, args.output, config, args.prior, seed,
                       use_pk=pk_sps != 0, joy_script=args.joy_script)
     print(f"mission stopped: {reason}")
     frontier = config.mission.planner == "frontier"

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ess.errors import InputError
+
 
 def _plain(value):
     """numpy scalars and arrays as plain JSON values."""
@@ -30,6 +32,24 @@ class Journal:
         self._file.flush()
         os.fsync(self._file.fileno())
         return record
+
+    def sync(self) -> int:
+        """The journal's length in bytes, all of it on disk (for a checkpoint)."""
+        self._file.flush()
+        os.fsync(self._file.fileno())
+        return self._file.tell()
+
+    @classmethod
+    def reopen(cls, path: str | os.PathLike, length: int) -> Journal:
+        """The journal of a resumed mission: cut back to `length` bytes (the events after
+        the checkpoint are written again by the resumed run), then appended to."""
+        path = Path(path)
+        size = path.stat().st_size if path.is_file() else -1
+        if size < length:
+            raise InputError(f"journal shorter than at the checkpoint ({max(size, 0)} of "
+                             f"{length} bytes): cannot resume", path=path)
+        os.truncate(path, length)
+        return cls(path)
 
     def close(self) -> None:
         self._file.close()

@@ -108,6 +108,9 @@ class Grid2D:
         self._raw = _core._Grid2D.from_array(arr.astype(np.uint8, copy=False), float(resolution),
                                              ox, oy)
 
+    def __reduce__(self):  # pickles (mission checkpoints) as its cells, resolution, origin
+        return Grid2D, (self.data.copy(), self.resolution, self.origin)
+
     @classmethod
     def _wrap(cls, raw: _core._Grid2D) -> Grid2D:
         grid = cls.__new__(cls)

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ess.errors import InputError
 from ess.fileio import Transactional
 from ess.world.reference import PLY_DTYPE, PLY_SCAN_DTYPE
 
@@ -83,6 +84,37 @@ class PlyWriter(Transactional):
         self._file.seek(0)
         self._file.write(self._header())
         self._file.flush()
+
+    def sync(self) -> tuple:
+        """Flushes and syncs; returns what reopen() needs to go on from exactly here."""
+        self.flush()
+        os.fsync(self._file.fileno())
+        self._file.seek(0, os.SEEK_END)
+        return (self.partial_path.name, self.count, self._file.tell(),
+                "scan" in self.dtype.names, self._comment)
+
+    @classmethod
+    def reopen(cls, path: str | os.PathLike, partial: str, count: int, length: int,
+               scans: bool, comment: str) -> PlyWriter:
+        """The writer of a resumed mission, cut back to the `count` points it held at the
+        checkpoint. A cloud that was already renamed into place (the mission stopped by an
+        error after the checkpoint) is taken back first."""
+        path = Path(path)
+        partial_path = path.parent / partial
+        if not partial_path.is_file() and path.is_file():
+            os.replace(path, partial_path)
+        size = partial_path.stat().st_size if partial_path.is_file() else -1
+        if size < length:
+            raise InputError(f"point cloud shorter than at the checkpoint ({max(size, 0)} of "
+                             f"{length} bytes): cannot resume", path=path)
+        writer = cls.__new__(cls)
+        writer.path, writer.partial_path = path, partial_path
+        writer.dtype = PLY_SCAN_DTYPE if scans else PLY_DTYPE
+        writer._comment, writer.count = comment, int(count)
+        writer._file = open(partial_path, "r+b")  # noqa: SIM115 - held open, as __init__'s
+        writer._file.truncate(length)
+        writer.flush()
+        return writer
 
     def close(self) -> Path:
         """Finalises: the cloud appears at `path` whole, in one rename."""

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from ess import checkpoint
 from ess.config import Config, save_config
 from ess.control import Controller, RobotInterfaces, Teleop
 from ess.evaluation.coverage import CoverageRow, append_row, plot_coverage, read_rows
@@ -66,6 +67,10 @@ class SimMission:
         self.controller = Controller(self._interfaces(), self.phase, config, self.journal,
                                      pk_sps, total_sps)
         self._scored = (0, 0)  # (scans, static updates) of the last coverage row
+        self._started = False
+        self._before = None  # the controller's state before the last step
+        self._saved = -1  # scans in the last checkpoint (-1: none yet)
+        self._coverage_bytes = 0  # coverage.csv's length at the last checkpoint
 
     def _interfaces(self) -> RobotInterfaces:
         r = self.robot  # the simulated robot plays every part
@@ -74,21 +79,27 @@ class SimMission:
 
     # --- the loop ------------------------------------------------------------------------
     def run(self) -> str:
-        """Runs until the controller is done (or nothing can happen any more)."""
+        """Runs until the controller is done (or nothing can happen any more); a resumed
+        mission goes on from its checkpoint."""
         c = self.controller
-        bar = tqdm(total=c.max_sps, desc="mission", unit="scan", disable=not self.progress)
-        c.start()
-        reason, before = None, None
+        bar = tqdm(total=c.max_sps, initial=c.scans, desc="mission", unit="scan",
+                   disable=not self.progress)
+        if not self._started:
+            self._checkpoint()  # killed before its first scan, it starts again
+            c.start()
+            self._started = True
+        reason = None
         limit = c.time_budget_s + OVERTIME_S
         while not c.done:
             self._score()
+            self._checkpoint()
             # What it does now; the bar redraws at its own pace (tqdm's mininterval).
             bar.set_postfix_str(f"{c.state.value.lower()}, t = {self.robot.now() / 60:.0f} min",
                                 refresh=False)
             bar.update(c.scans - bar.n)
             # A state entered in the last step may already have its answer: ask again now.
-            t = self.robot.now() if c.state is not before else min(self.robot.next_event(),
-                                                                   c.next_deadline)
+            t = self.robot.now() if c.state is not self._before else min(
+                self.robot.next_event(), c.next_deadline)
             if math.isinf(t):
                 reason = f"stopped in {c.state.value}: nothing left to happen (paused?)"
                 break
@@ -96,7 +107,7 @@ class SimMission:
                 reason = f"stopped in {c.state.value}: {OVERTIME_S:.0f} s past the time budget"
                 break
             self.robot.advance_to(t)
-            before = c.state
+            self._before = c.state
             c.step()
         self._score()
         bar.update(c.scans - bar.n)
@@ -105,6 +116,29 @@ class SimMission:
             self.journal.write("stop", reason=reason, scans=c.scans, t=self.robot.now(),
                                clouds=self.phase.clouds)
         return reason or c.over
+
+    # --- checkpoints (ess.checkpoint) ------------------------------------------------------
+    def _checkpoint(self) -> None:
+        """After every scan (its data gathered, the static model updated, the next SP chosen
+        and its coverage row written): the models, then the whole mission state."""
+        scans = self.controller.scans
+        if scans == self._saved:
+            return
+        write_models(self.phase, self.out)
+        csv = self.out / "coverage.csv"
+        self._saved, self._coverage_bytes = scans, csv.stat().st_size if csv.is_file() else 0
+        checkpoint.save(self.out, {"kind": "robot", "world": str(Path(self.truth.folder).resolve()),
+                                   "scans": scans, "t": self.robot.now()},
+                        self, {"truth": self.truth})
+
+    @classmethod
+    def resume(cls, out_dir: Path, truth: GroundTruth, progress: bool = True) -> SimMission:
+        """The mission of out_dir's checkpoint, its files cut back to it."""
+        mission = checkpoint.load(out_dir, {"truth": truth})
+        mission.out, mission.progress = Path(out_dir), progress
+        cut_file(mission.out / "coverage.csv", mission._coverage_bytes)
+        mission.journal.write("resume", scans=mission.controller.scans, t=mission.robot.now())
+        return mission
 
     def _score(self) -> None:
         """A coverage row after every scan and every static update (Eqs. 3.7, 3.8)."""
@@ -122,7 +156,9 @@ class SimMission:
         return centre(unpack_keys(self.robot.tls_keys), self.truth.resolution)
 
     # --- output --------------------------------------------------------------------------
-    def finish(self) -> None:
+    def finish(self, ended: bool = True) -> None:
+        """The mission's files; ended: it is over (not stopped by an error), so its
+        checkpoint goes (an interrupted one keeps it for --resume)."""
         write_models(self.phase, self.out)
         self.robot.tls_ply.close()
         self.robot.lidar_ply.close()
@@ -141,6 +177,8 @@ class SimMission:
                      self.out / "mission.png",
                      title=f"{self.truth.name}: {scans} scans, {body.odometer_m:.0f} m "
                            f"driven, {body.t / 60:.0f} min{final}")
+        if ended:
+            checkpoint.remove(self.out)
 
 
 def coverage_row(truth: GroundTruth, phase: NbsPhase, tls_keys: np.ndarray, scan_phase: str,
@@ -169,7 +207,22 @@ def run_mission(truth: GroundTruth, out_dir: Path, config: Config, pk_sps: list,
     save_config(config, out_dir / "config.yaml")
     mission = SimMission(truth, config, out_dir, seed, pk_sps, total_sps, joy_events,
                          blockers, progress, parts)
+    return run_to_end(mission)
+
+
+def run_to_end(mission) -> str:
+    """Runs a (new or resumed) mission and writes its files, also when it stops by an error
+    (then its checkpoint stays for --resume)."""
+    ended = False
     try:
-        return mission.run()
+        reason = mission.run()
+        ended = True
+        return reason
     finally:
-        mission.finish()
+        mission.finish(ended)
+
+
+def cut_file(path: Path, length: int) -> None:
+    """Cuts an appended file back to its length at the checkpoint."""
+    if path.is_file():
+        os.truncate(path, min(length, path.stat().st_size))

@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from ess import checkpoint
 from ess.config import Config, save_config
 from ess.evaluation.coverage import append_row, plot_coverage, read_rows
 from ess.journal import Journal, read_journal
@@ -49,7 +50,7 @@ from ess.pointcloud import downsample
 from ess.sim.clouds import PlyWriter
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.lidar import LidarModel
-from ess.sim.mission import coverage_row
+from ess.sim.mission import coverage_row, cut_file, run_to_end
 from ess.sim.mission_plot import plot_mission
 from ess.sim.tls import TlsModel
 
@@ -86,20 +87,29 @@ class PointMission:
         self.tls_keys = np.zeros(0, np.int64)  # sorted packed keys of the TLS points' voxels
         self.trajectory: list[tuple[float, float, float, float]] = []  # (t, x, y, yaw) per SP
         self.over: str | None = None
+        self._started = False
+        self._coverage_bytes = 0  # coverage.csv's length at the last checkpoint
 
     # --- the loop ------------------------------------------------------------------------
     def run(self) -> str:
-        """Scans until the SP limit, the time budget or the NBS phase ends; returns why."""
-        self.journal.write("start", pk_sps=len(self.pk), total_sps=self.max_sps, t=0.0,
-                           mode="point", point_robot=POINT_ROBOT)
-        self._journal_parts()
-        # The plan's first SP comes first whatever its part (the start, with first: start);
-        # without prior knowledge the first scan is at the start (§3.4.1).
-        target = (*self.pk.pop(0), "PK", 0) if self.pk else (*self.here, "NBS", 0)
-        with tqdm(total=self.max_sps, desc="point mission", unit="scan",
+        """Scans until the SP limit, the time budget or the NBS phase ends; returns why. A
+        resumed mission goes on after the scan of its checkpoint."""
+        if not self._started:
+            self._checkpoint()  # killed before its first scan, it starts again
+            self.journal.write("start", pk_sps=len(self.pk), total_sps=self.max_sps, t=0.0,
+                               mode="point", point_robot=POINT_ROBOT)
+            self._journal_parts()
+            # The plan's first SP comes first whatever its part (the start, with first:
+            # start); without prior knowledge the first scan is at the start (§3.4.1).
+            target = (*self.pk.pop(0), "PK", 0) if self.pk else (*self.here, "NBS", 0)
+            self._started = True
+        else:
+            target = self._next()
+        with tqdm(total=self.max_sps, initial=self.scans, desc="point mission", unit="scan",
                   disable=not self.progress) as bar:
             while target is not None:
                 self._scan_at(*target)
+                self._checkpoint()
                 bar.update(1)
                 target = self._next()
         self.journal.write("stop", reason=self.over, scans=self.scans, t=self.t,
@@ -164,12 +174,32 @@ class PointMission:
         append_row(self.out / "coverage.csv",
                    coverage_row(truth, self.phase, self.tls_keys, phase, x, y, self.t))
 
+    # --- checkpoints (ess.checkpoint) ------------------------------------------------------
+    def _checkpoint(self) -> None:
+        """After every scan and its coverage row, before the next decision."""
+        write_models(self.phase, self.out)
+        csv = self.out / "coverage.csv"
+        self._coverage_bytes = csv.stat().st_size if csv.is_file() else 0
+        checkpoint.save(self.out, {"kind": "point", "world": str(Path(self.truth.folder).resolve()),
+                                   "scans": self.scans, "t": self.t},
+                        self, {"truth": self.truth})
+
+    @classmethod
+    def resume(cls, out_dir: Path, truth: GroundTruth, progress: bool = True) -> PointMission:
+        """The mission of out_dir's checkpoint, its files cut back to it."""
+        mission = checkpoint.load(out_dir, {"truth": truth})
+        mission.out, mission.progress = Path(out_dir), progress
+        cut_file(mission.out / "coverage.csv", mission._coverage_bytes)
+        mission.journal.write("resume", scans=mission.scans, t=mission.t)
+        return mission
+
     def _journal_parts(self) -> None:
         for e in self.phase.take_part_events():
             self.journal.write("part", t=self.t, **e)
 
     # --- output --------------------------------------------------------------------------
-    def finish(self) -> None:
+    def finish(self, ended: bool = True) -> None:
+        """The mission's files; ended: it is over, so its checkpoint goes."""
         write_models(self.phase, self.out)
         self.tls_ply.close()
         self.lidar_ply.close()
@@ -185,6 +215,8 @@ class PointMission:
                      self.out / "mission.png", route_label=None,
                      title=f"{self.truth.name}: {self.scans} scans, point robot, "
                            f"{self.t / 60:.0f} min of scanning{final}")
+        if ended:
+            checkpoint.remove(self.out)
 
 
 def run_point_mission(truth: GroundTruth, out_dir: Path, config: Config, pk_sps: list,
@@ -195,7 +227,4 @@ def run_point_mission(truth: GroundTruth, out_dir: Path, config: Config, pk_sps:
     os.makedirs(out_dir, exist_ok=True)
     save_config(config, out_dir / "config.yaml")
     mission = PointMission(truth, config, out_dir, seed, pk_sps, total_sps, progress, parts)
-    try:
-        return mission.run()
-    finally:
-        mission.finish()
+    return run_to_end(mission)

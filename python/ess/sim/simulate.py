@@ -4,14 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ess import checkpoint
 from ess.config import Config
 from ess.errors import InputError
 from ess.planning.run_plan import run_plan
 from ess.sim.frontier_mission import run_frontier_mission
 from ess.sim.ground_truth import GroundTruth
-from ess.sim.mission import run_mission
+from ess.sim.mission import SimMission, run_mission, run_to_end
 from ess.sim.operator_script import load_joy_script
-from ess.sim.point_mission import run_point_mission
+from ess.sim.point_mission import PointMission, run_point_mission
 from ess.sim.sim_robot import Blocker
 
 
@@ -51,3 +52,17 @@ def simulate(truth: Path, out: Path, config: Config, prior: Path | None, seed: i
                                  parts=parts)
     return run_mission(world, out, config, pk, config.nbs.max_sps, seed, progress,
                        joy_events=events, blockers=blockers, parts=parts)
+
+
+def resume(mission_dir: Path, progress: bool = True) -> str:
+    """Goes on with the mission in mission_dir from its last checkpoint (the last scan) to
+    its end, as if it had never stopped; returns why it stopped."""
+    mission_dir = Path(mission_dir)
+    header = checkpoint.read_header(mission_dir)
+    kinds = {"robot": SimMission, "point": PointMission}
+    if header.get("kind") not in kinds:
+        raise InputError(f"checkpoint of a '{header.get('kind')}' mission, which "
+                         "`ess simulate --resume` does not go on with", path=mission_dir)
+    world = GroundTruth.load(header["world"])
+    mission = kinds[header["kind"]].resume(mission_dir, world, progress)
+    return run_to_end(mission)

@@ -1,0 +1,120 @@
+"""Mission checkpoints: the whole state of a mission after every scan, so that a mission
+killed at any moment (SIGKILL, power loss) goes on from its last scan with `--resume`.
+
+One file, `checkpoint.pkl` in the mission folder, replaced in one rename after it was
+written and synced: a kill while it is written leaves the previous checkpoint whole. It
+holds two pickles: a small header (what kind of mission, which world, which scan), then the
+mission object itself. Objects that must not be copied into it are stored by reference
+(`persistent_id`) and opened again on load:
+- the ground truth (a world folder, read-only, hundreds of MB): loaded again from its path;
+- the journal and the growing point-cloud files: their name in the mission folder and their
+  length at the checkpoint. On resume each file is cut back to that length, so the events
+  and points written after the checkpoint are written again, the same, by the resumed run.
+The C++ maps pickle themselves (OccupancyMap.toBytes: every node's log-odds), and the
+random generator pickles its state: the resumed mission goes on exactly as the original.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+from pathlib import Path
+
+from ess.errors import InputError
+from ess.journal import Journal
+from ess.sim.clouds import PlyWriter
+
+CHECKPOINT = "checkpoint.pkl"
+FORMAT = 1
+
+
+class _Pickler(pickle.Pickler):
+    def __init__(self, file, folder: Path, shared: dict):
+        super().__init__(file, protocol=pickle.HIGHEST_PROTOCOL)
+        self.folder, self.shared = folder, {id(v): k for k, v in shared.items()}
+
+    def persistent_id(self, obj):
+        if isinstance(obj, Journal):
+            return ("journal", _name(obj.path, self.folder), obj.sync())
+        if isinstance(obj, PlyWriter):
+            return ("ply", _name(obj.path, self.folder), *obj.sync())
+        name = self.shared.get(id(obj))
+        return None if name is None else ("shared", name)
+
+
+class _Unpickler(pickle.Unpickler):
+    def __init__(self, file, folder: Path, shared: dict):
+        super().__init__(file)
+        self.folder, self.shared = folder, shared
+        self.opened: dict[tuple, object] = {}  # one object per file, however often named
+
+    def persistent_load(self, pid):
+        kind, name, *state = pid
+        if kind == "shared":
+            return self.shared[name]
+        if pid not in self.opened:
+            reopen = Journal.reopen if kind == "journal" else PlyWriter.reopen
+            self.opened[pid] = reopen(self.folder / name, *state)
+        return self.opened[pid]
+
+
+def _name(path: Path, folder: Path) -> str:
+    """A file's name inside the mission folder (the folder may be moved before a resume)."""
+    return str(Path(path).resolve().relative_to(folder.resolve()))
+
+
+def save(folder: Path, header: dict, mission, shared: dict) -> None:
+    """Writes the checkpoint of `mission`; `shared` maps names to objects pickled by
+    reference (given to load() again)."""
+    folder = Path(folder)
+    path = folder / CHECKPOINT
+    tmp = folder / f".{CHECKPOINT}.partial"
+    with open(tmp, "wb") as f:
+        pickle.dump({"format": FORMAT, **header}, f, protocol=pickle.HIGHEST_PROTOCOL)
+        _Pickler(f, folder, shared).dump(mission)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    _sync_folder(folder)
+
+
+def read_header(folder: Path) -> dict:
+    """The header of the folder's checkpoint; InputError when there is none to resume."""
+    path = Path(folder) / CHECKPOINT
+    if not path.is_file():
+        raise InputError("no checkpoint to resume from (a mission writes checkpoint.pkl "
+                         "after its first scan; a finished mission has none)", path=folder)
+    with open(path, "rb") as f:
+        try:
+            header = pickle.load(f)
+        except (pickle.UnpicklingError, EOFError, ValueError) as err:
+            raise InputError(f"unreadable checkpoint ({err})", path=path) from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
+        raise InputError("checkpoint of another ESS version (format "
+                         f"{header.get('format') if isinstance(header, dict) else '?'}, "
+                         f"expected {FORMAT})", path=path)
+    return header
+
+
+def load(folder: Path, shared: dict):
+    """The mission object of the checkpoint, its files cut back to the checkpoint."""
+    path = Path(folder) / CHECKPOINT
+    with open(path, "rb") as f:
+        pickle.load(f)  # the header
+        try:
+            return _Unpickler(f, Path(folder), shared).load()
+        except (pickle.UnpicklingError, EOFError, AttributeError, ImportError) as err:
+            raise InputError(f"unreadable checkpoint ({err})", path=path) from None
+
+
+def remove(folder: Path) -> None:
+    """A mission that ended has nothing to resume."""
+    (Path(folder) / CHECKPOINT).unlink(missing_ok=True)
+
+
+def _sync_folder(folder: Path) -> None:
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)  # the rename itself is durable
+    finally:
+        os.close(fd)
