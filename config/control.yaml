@@ -21,3 +21,8 @@ scan_timeout_s: 900.0         # null: wait for ever (the pre-fault behaviour)
 on_scan_timeout: continue     # continue: a `scan_timeout` line, then on to the next SP as if
                               #   the scan had finished (its data may be missing); end: the
                               #   experiment ends there (END_OF_EXPERIMENT, home)
+# Where a scan is registered: the pose of the newest LiDAR cloud (what the models were built
+# from), unless that cloud is older than this; then the localisation's pose. At 10 Hz a cloud
+# older than 0.5 s at a stop means clouds were lost (a drop-out) or left out while standing
+# (the ROS intake uses one per metre): the last one may be up to a metre back on the way.
+scan_pose_max_age_s: 0.5     # s (the rule above)

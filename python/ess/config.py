@@ -153,6 +153,7 @@ class ControlConfig:
     max_recoveries: int = _rule(ge=0)
     scan_timeout_s: float | None = _rule(gt=0)  # a scan not finished by then is given up
     on_scan_timeout: Literal["continue", "end"]  # ... and the mission goes on, or ends
+    scan_pose_max_age_s: float = _rule(ge=0)  # an older last cloud: scan at the localisation
 
 
 @dataclass(frozen=True)
@@ -429,7 +430,10 @@ class _Bad(Exception):
 
 
 def _number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    try:  # an int beyond every float (OverflowError) is no number of a config either
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    except OverflowError:
+        return False
 
 
 def _convert(v: Any, tp: Any, meta: Mapping) -> Any:
@@ -526,7 +530,7 @@ def _read_yaml(path: Path) -> Any:
             return yaml.safe_load(fh)
     except FileNotFoundError:
         raise InputError("no such config file", path=path) from None
-    except (OSError, yaml.YAMLError) as exc:
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
         raise InputError(f"not readable YAML: {' '.join(str(exc).split())}", path=path) from None
 
 

@@ -78,6 +78,7 @@ class Controller:
         self._interrupted: State | None = None  # what TELEOP interrupted
         self._entered = 0.0  # when the current state was entered
         self._scan_started = 0.0  # when the scan being taken was started
+        self._cloud_t = -math.inf  # when the newest cloud was taken
         self._deadline = math.inf  # reach timeout of the current goal
         self._teleop_since = 0.0
         self._operator_a = False
@@ -133,6 +134,7 @@ class Controller:
         for cloud in self.robot.lidar.clouds():
             self.phase.add_cloud(cloud.points, cloud.sensor_pose)
             self._checkpoint(cloud.sensor_pose[:2])
+            self._cloud_t = max(self._cloud_t, float(cloud.t))
 
     def _here(self) -> tuple[float, float]:
         """Believed position: the last cloud's (what the models were built from)."""
@@ -179,6 +181,12 @@ class Controller:
     # --- scanning -------------------------------------------------------------------------
     def _begin_scan(self, now: float, phase: str) -> None:
         x, y = self._here()
+        source = {}
+        if now - self._cloud_t > self.control.scan_pose_max_age_s:
+            # No recent cloud (lost, or thinned away while standing): the last one may be far
+            # back on the way, the localisation knows where the robot stands.
+            pose = self.robot.localisation.pose()
+            x, y, source = float(pose[0]), float(pose[1]), {"pose_from": "localisation"}
         z = self.phase.floor_z + self.config.tls.height_m
         extra = self.robot.scanner.start_scan((x, y, z)) or {}
         self._operator_a = False
@@ -188,7 +196,7 @@ class Controller:
         # clouds: how many the models were built from, so a replay can interleave them
         self.journal.write("scan", index=self.scans, phase=phase, x=x, y=y, z=z,
                            gain=self.target.gain if self.target else 0, t=now,
-                           clouds=self.phase.clouds, **extra)
+                           clouds=self.phase.clouds, **source, **extra)
         stats = self.phase.add_scan((x, y, z), prior=phase == "PK")
         if stats:
             self.journal.write("static_update", t=now, **stats)

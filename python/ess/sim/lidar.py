@@ -8,6 +8,8 @@ of that voxel (ess.sim.surfels), or, in a world without a reference cloud, where
 the voxel (the model's surface at its resolution). The measured range gets Gaussian noise of
 the scanner's σ at that range (1.5 cm near … 5 cm at 50 m), and only measured ranges within
 [min_range, max_range] are returned, as the sensor reports nothing outside them.
+Things that are not in the truth (people, an object a fault puts on a goal) are vertical
+cylinders intersected analytically: a ray ends on the nearer of them and the truth.
 """
 
 from __future__ import annotations
@@ -118,6 +120,37 @@ def reframe(points: np.ndarray, origin: np.ndarray, yaw: float, new_origin: np.n
     return _rotate(_rotate(points - origin, -yaw), new_yaw) + new_origin
 
 
+def cylinder_ranges(origin: np.ndarray, directions: np.ndarray,
+                    cylinders: np.ndarray) -> np.ndarray:
+    """(N,) distance along each unit ray to where it first enters one of the vertical
+    cylinders, rows (x, y, radius, z_bottom, z_top); inf where it enters none. A cylinder
+    the origin is inside is not seen (a person the sensor stands in)."""
+    o = np.asarray(origin, np.float64)
+    d = np.asarray(directions, np.float64)
+    best = np.full(len(d), np.inf)
+    a = d[:, 0] ** 2 + d[:, 1] ** 2
+    for cx, cy, r, z0, z1 in np.asarray(cylinders, np.float64).reshape(-1, 5):
+        ox, oy = o[0] - cx, o[1] - cy
+        c = ox * ox + oy * oy - r * r
+        if c <= 0 and z0 <= o[2] <= z1:
+            continue
+        b = 2.0 * (ox * d[:, 0] + oy * d[:, 1])
+        disc = b * b - 4.0 * a * c
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = (-b - np.sqrt(disc)) / (2.0 * a)  # entry through the side
+            z = o[2] + t * d[:, 2]
+            side = (disc >= 0) & (a > 0) & (t > 0) & (z >= z0) & (z <= z1)
+            # through the top (or bottom) cap, for a sensor above (below) the cylinder
+            cap = z1 if o[2] > z1 else z0 if o[2] < z0 else np.nan
+            tc = (cap - o[2]) / d[:, 2]
+            px, py = ox + tc * d[:, 0], oy + tc * d[:, 1]
+            top = (tc > 0) & (px * px + py * py <= r * r)
+        hit = np.where(side, t, np.inf)
+        hit = np.where(top & (tc < hit), tc, hit)
+        best = np.minimum(best, hit)
+    return best
+
+
 class LidarScan(NamedTuple):
     points: np.ndarray  # (N,3) float64, world frame
     origin: np.ndarray  # (3,) the sensor's position, the origin to insert the cloud from
@@ -140,17 +173,26 @@ class LidarModel:
         return np.array([pose[0], pose[1], world.floor_z + self.config.height_m], np.float64)
 
     def scan(self, world: GroundTruth, pose, rng: np.random.Generator | None = None,
-             reported_pose=None) -> LidarScan:
+             reported_pose=None, occluders: np.ndarray | None = None,
+             occluder_rng: np.random.Generator | None = None) -> LidarScan:
         """One revolution at the true pose (x, y, yaw): points in the world frame (rng None:
         no noise). reported_pose: the pose the robot believes it has (pose noise); the cloud
-        and origin are then where it would register them, as a mapping stack would."""
-        return self.scan_labelled(world, pose, rng, reported_pose, labels=False)[0]
+        and origin are then where it would register them, as a mapping stack would.
+        occluders: (K, 5) vertical cylinders (x, y, radius, z_bottom, z_top) that are not in
+        the truth (people, an object put there); a ray ends on the nearer of them and the
+        truth, and their points get their range noise from occluder_rng, so the draws from
+        rng are those of the scan without them."""
+        return self.scan_labelled(world, pose, rng, reported_pose, labels=False,
+                                  occluders=occluders, occluder_rng=occluder_rng)[0]
 
     def scan_labelled(self, world: GroundTruth, pose, rng: np.random.Generator | None = None,
-                      reported_pose=None, labels: bool = True) -> tuple[LidarScan, np.ndarray]:
+                      reported_pose=None, labels: bool = True,
+                      occluders: np.ndarray | None = None,
+                      occluder_rng: np.random.Generator | None = None
+                      ) -> tuple[LidarScan, np.ndarray]:
         """scan() and the (N,) int32 object id of each point: the majority id of the truth
         voxel its ray ended in (as the TLS model labels its points; NO_OBJECT without a
-        reference cloud or when labels is False)."""
+        reference cloud or when labels is False, and on an occluder)."""
         origin = self.origin(world, pose)
         dirs = np.ascontiguousarray(_rotate(self.directions, pose[2]))
         hit, ranges, end = surface_hits(world, origin, dirs, self.config.max_range_m,
@@ -160,8 +202,26 @@ class LidarModel:
         if labels and world.has_reference and len(points):
             vox = world.voxel_index(end[kept])
             ids = np.where(vox >= 0, world.voxel_object_ids[vox], NO_OBJECT).astype(np.int32)
+        if occluders is not None and len(occluders):
+            points, ids = self._occlude(origin, dirs, hit, ranges, kept, points, ids,
+                                        occluders, occluder_rng)
         if reported_pose is not None:
             believed = self.origin(world, reported_pose)
             points = reframe(points, origin, pose[2], believed, reported_pose[2])
             origin = believed
         return LidarScan(points, origin), ids
+
+    def _occlude(self, origin, dirs, hit, ranges, kept, points, ids, occluders, rng):
+        """The points of a scan with the occluders in it: a ray whose occluder is nearer than
+        the surface it hit (or that hit nothing) ends on the occluder instead."""
+        occ = cylinder_ranges(origin, dirs, occluders)
+        surface = np.full(len(dirs), np.inf)
+        surface[hit] = ranges
+        nearer = (occ < surface) & (occ <= self.config.max_range_m)
+        if not nearer.any():
+            return points, ids
+        ray_of_point = np.flatnonzero(hit)[kept]
+        keep = ~nearer[ray_of_point]
+        extra, _ = measure(origin, dirs[nearer], occ[nearer], self.config, rng)
+        return (np.vstack([points[keep], extra]),
+                np.r_[ids[keep], np.full(len(extra), NO_OBJECT, np.int32)])
