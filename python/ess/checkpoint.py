@@ -6,7 +6,8 @@ written and synced: a kill while it is written leaves the previous checkpoint wh
 holds two pickles: a small header (what kind of mission, which world, which scan), then the
 mission object itself. Objects that must not be copied into it are stored by reference
 (`persistent_id`) and opened again on load:
-- the ground truth (a world folder, read-only, hundreds of MB): loaded again from its path;
+- what the resumed run brings itself: the ground truth of a simulation (a world folder,
+  read-only, hundreds of MB), or the robot's ROS interfaces and its journal;
 - the journal and the growing point-cloud files: their name in the mission folder and their
   length at the checkpoint. On resume each file is cut back to that length, so the events
   and points written after the checkpoint are written again, the same, by the resumed run.
@@ -34,12 +35,14 @@ class _Pickler(pickle.Pickler):
         self.folder, self.shared = folder, {id(v): k for k, v in shared.items()}
 
     def persistent_id(self, obj):
+        name = self.shared.get(id(obj))
+        if name is not None:
+            return ("shared", name)
         if isinstance(obj, Journal):
             return ("journal", _name(obj.path, self.folder), obj.sync())
         if isinstance(obj, PlyWriter):
             return ("ply", _name(obj.path, self.folder), *obj.sync())
-        name = self.shared.get(id(obj))
-        return None if name is None else ("shared", name)
+        return None
 
 
 class _Unpickler(pickle.Unpickler):

@@ -290,3 +290,31 @@ def test_no_pose_is_one_line_and_no_mission_folder(ros, small_world):
     log = ros.log("robot").strip().splitlines()
     assert log[-1].startswith("ess: error: topic /sim/odom") and "no pose within 2 s" in log[-1]
     assert "Traceback" not in ros.log("robot") and not (ros.dir / "m").exists()
+
+
+def test_robot_killed_mid_mission_resumes_from_its_last_scan(ros, small_world):
+    ros.sim_robot(small_world)
+    robot = ros.robot(small_world)
+    folder = ros.dir / "m"
+    journal = folder / "journal.jsonl"
+    wait_for(journal, lambda e: e["event"] == "scan" and e["index"] == 2)
+    wait_for(journal, lambda e: e["event"] == "state" and e["to"] == "MOVING"
+             and e["t"] > SCAN_S * 2)  # on its way to the third SP
+    robot.send_signal(signal.SIGKILL)
+    robot.wait(30)
+    assert (folder / "checkpoint.pkl").is_file()
+    again = ros.start("robot2", "robot", "--resume", folder, "--sim-time", "--wait", 60)
+    assert again.wait(MISSION_S) == 0, ros.log("robot2")
+    events = read_journal(journal)
+    resumed = next(i for i, e in enumerate(events) if e["event"] == "resume")
+    assert events[resumed]["scans"] == 2 and events[resumed]["state"] == "SCANNING"
+    before = [e["index"] for e in events[:resumed] if e["event"] == "scan"]
+    after = [e["index"] for e in events[resumed:] if e["event"] == "scan"]
+    assert before == [1, 2] and after == [3, 4, 5]  # nothing scanned twice, none missing
+    assert events[-1]["event"] == "stop" and events[-1]["reason"] == "reached 5 scanning positions"
+    assert events[resumed + 1]["t"] >= events[resumed]["t"]  # the mission clock goes on
+    for name in ("static.bt", "dynamic.bt", "lidar.ply", "trajectory.csv", "mission.png"):
+        assert (folder / name).is_file(), name
+    assert not (folder / "checkpoint.pkl").exists()  # over: nothing left to resume
+    assert not list(folder.glob(".*partial"))
+    assert "Traceback" not in ros.log("robot2")

@@ -8,13 +8,16 @@ from pathlib import Path
 
 def add_parsers(sub, positive) -> None:
     robot = sub.add_parser("robot", help="run a mission on the robot through ROS 2 and Nav2")
-    robot.add_argument("--prior", type=Path, required=True,
+    robot.add_argument("--prior", type=Path,
                        help="digital twin: world folder, .bt/.ot map or map_server YAML")
-    robot.add_argument("-o", "--output", type=Path, required=True, help="mission folder (new)")
+    robot.add_argument("-o", "--output", type=Path, help="mission folder (new)")
+    robot.add_argument("--resume", type=Path, metavar="MISSION_DIR",
+                       help="go on with a mission that was killed, from its last scan (its "
+                            "prior and config; give no --prior, -o, --config, --*-sps, --seed)")
     robot.add_argument("--config", type=Path, help="YAML with config sections (ros: topics)")
     robot.add_argument("--pk-sps", type=int, help="PK scanning positions (0: no plan)")
     robot.add_argument("--max-sps", type=int, help="scanning positions of the whole mission")
-    robot.add_argument("--seed", type=int, default=0)
+    robot.add_argument("--seed", type=int, help="random seed of the NBS sampling (default 0)")
     robot.add_argument("--sim-time", action="store_true",
                        help="use /clock (ess sim-robot, a Gazebo or a bag player)")
     robot.add_argument("--wait", type=positive, default=60.0, metavar="S",
@@ -60,14 +63,31 @@ def _cmd_robot(args) -> None:
     from ess.errors import InputError
     from ess.ros.robot import run_robot
 
-    if args.pk_sps is not None and args.pk_sps < 0:
-        raise InputError(f"expected 0 or more, got {args.pk_sps}", field="--pk-sps")
-    config = load_config(args.config, {"nbs.max_sps": args.max_sps})
-    reason = run_robot(args.prior, args.output, config, seed=args.seed, pk_sps=args.pk_sps,
-                       use_sim_time=args.sim_time, wait_s=args.wait, record=args.record,
-                       storage=args.storage)
+    if args.resume is not None:
+        given = [f for f, v in (("--prior", args.prior), ("-o", args.output),
+                                ("--config", args.config), ("--pk-sps", args.pk_sps),
+                                ("--max-sps", args.max_sps), ("--seed", args.seed))
+                 if v is not None]
+        if given:
+            raise InputError("--resume goes on with the mission as it was started: give no "
+                             f"{', '.join(given)}", field="--resume")
+        reason = run_robot(None, args.resume, None, use_sim_time=args.sim_time,
+                           wait_s=args.wait, record=args.record, storage=args.storage,
+                           resume=True)
+        output = args.resume
+    else:
+        if args.prior is None or args.output is None:
+            raise InputError("give --prior TWIN and -o MISSION_DIR (or --resume MISSION_DIR)",
+                             field="robot")
+        if args.pk_sps is not None and args.pk_sps < 0:
+            raise InputError(f"expected 0 or more, got {args.pk_sps}", field="--pk-sps")
+        config = load_config(args.config, {"nbs.max_sps": args.max_sps})
+        reason = run_robot(args.prior, args.output, config, seed=args.seed or 0,
+                           pk_sps=args.pk_sps, use_sim_time=args.sim_time, wait_s=args.wait,
+                           record=args.record, storage=args.storage)
+        output = args.output
     print(f"mission stopped: {reason}")
-    print(f"mission folder: {args.output} (journal.jsonl, static.bt, dynamic.bt, mission.png)")
+    print(f"mission folder: {output} (journal.jsonl, static.bt, dynamic.bt, mission.png)")
 
 
 def _cmd_sim_robot(args) -> None:

@@ -19,8 +19,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from ess.config import Config, config_to_dict, save_config
-from ess.control import Controller, RobotInterfaces
+from ess import checkpoint
+from ess.config import Config, config_to_dict, load_config, save_config
+from ess.control import Controller, RobotInterfaces, State
 from ess.errors import InputError
 from ess.journal import read_journal
 from ess.mission_files import write_models, write_trajectory
@@ -70,13 +71,22 @@ def _spin_until(executor, done, timeout_s: float, signals: StopSignals) -> bool:
     return True
 
 
-def run_robot(prior_path: Path, out: Path, config: Config, seed: int = 0,
+def run_robot(prior_path: Path | None, out: Path, config: Config | None, seed: int = 0,
               pk_sps: int | None = None, max_sps: int | None = None,
               use_sim_time: bool = False, wait_s: float = 60.0, record: Path | None = None,
-              storage: str = "mcap", progress: bool = True) -> str:
-    """Runs one mission into `out` (new or empty); returns why it stopped."""
+              storage: str = "mcap", progress: bool = True, resume: bool = False) -> str:
+    """Runs one mission into `out` (new or empty); returns why it stopped. resume: go on
+    with the mission in `out` from its last scan (its prior and config.yaml; prior_path and
+    config None)."""
     out = Path(out)
-    if out.exists() and any(out.iterdir()):
+    if resume:
+        header = checkpoint.read_header(out)
+        if header.get("kind") != "ros":
+            raise InputError(f"checkpoint of a '{header.get('kind')}' mission (resume it with "
+                             "`ess simulate --resume`)", path=out)
+        prior_path = Path(header["prior"])
+        config = load_config(out / "config.yaml")
+    elif out.exists() and any(out.iterdir()):
         raise InputError("mission folder exists and is not empty (choose a new one)", path=out)
     prior = load_prior(prior_path, floor_z=config.planner.floor_z,
                        z_band=tuple(config.planner.z_band))
@@ -104,6 +114,12 @@ def run_robot(prior_path: Path, out: Path, config: Config, seed: int = 0,
             raise InputError(f"no pose within {wait_s:g} s (is the localisation running, "
                              f"and sim time on /clock with --sim-time?)",
                              path=f"topic {config.ros.pose_topic}", field=config.ros.pose_type)
+        if resume:  # the journal goes on: what happened since the checkpoint did happen
+            journal = PublishingJournal(out / "journal.jsonl", node)
+            node.journal = nav.journal = journal
+            mission = RobotMission(node, nav, executor, config, journal, out, prior, seed,
+                                   prior_path)
+            return mission.resume(signals, progress)
         out.mkdir(parents=True, exist_ok=True)  # only now: no folder for a robot never seen
         save_config(config, out / "config.yaml")
         journal = PublishingJournal(out / "journal.jsonl", node)
@@ -111,8 +127,9 @@ def run_robot(prior_path: Path, out: Path, config: Config, seed: int = 0,
         x, y, _ = node.pose()
         journal.write("setup", seed=seed, prior=str(prior_path), resolution=prior.resolution,
                       floor_z=prior.floor_z, start=[x, y], config=config_to_dict(config))
-        mission = RobotMission(node, nav, executor, config, journal, out, prior, seed)
-        return mission.run(prior_path, pk_sps, max_sps, signals, progress)
+        mission = RobotMission(node, nav, executor, config, journal, out, prior, seed,
+                               prior_path)
+        return mission.run(pk_sps, max_sps, signals, progress)
     finally:
         signals.restore()
         if recorder is not None:
@@ -127,25 +144,27 @@ class RobotMission:
     """The controller over the node, ticked by the executor; outputs at the end."""
 
     def __init__(self, node, nav, executor, config: Config, journal, out: Path, prior,
-                 seed: int):
+                 seed: int, prior_path: Path):
         self.node, self.nav, self.executor = node, nav, executor
         self.config, self.journal, self.out, self.prior = config, journal, out, prior
+        self.prior_path = Path(prior_path)
         self.rng = np.random.default_rng(seed)
-        self.lidar_ply = PlyWriter(out / "lidar.ply", comment="ESS LiDAR clouds used")
+        self.lidar_ply: PlyWriter | None = None
         self.controller = None
         self._state = None
         self._scans = 0
         self._models_at = -math.inf
         self._timer = None
 
-    def run(self, prior_path, pk_sps, max_sps, signals: StopSignals, progress: bool) -> str:
+    def run(self, pk_sps, max_sps, signals: StopSignals, progress: bool) -> str:
         node, config = self.node, self.config
+        self.lidar_ply = PlyWriter(self.out / "lidar.ply", comment="ESS LiDAR clouds used")
         start = tuple(node.pose()[:2])
         pk, parts = [], None
         sps = config.planner.sps if pk_sps is None else pk_sps
         if sps > 0:
             cfg = replace(config, planner=replace(config.planner, sps=sps))
-            result = run_plan(prior_path, self.out / "plan", cfg, start=start,
+            result = run_plan(self.prior_path, self.out / "plan", cfg, start=start,
                               progress=progress)
             pk = [(sp.x, sp.y) for sp in result.plan.scanning_positions]
             parts = result.parts
@@ -155,18 +174,48 @@ class RobotMission:
         if phase.use_parts(parts, pk, all_sps):  # ess replay needs the map to decide again
             self.journal.write("parts", **parts.to_record(), pk=[list(p) for p in pk],
                                max_sps=all_sps)
+        self.controller = Controller(self._interfaces(), phase, config, self.journal, pk,
+                                     max_sps)
+        return self._loop(signals, progress, checkpoint_t=None)
+
+    def resume(self, signals: StopSignals, progress: bool) -> str:
+        """Goes on from the checkpoint: the models, plan and controller of the last scan,
+        on the robot wherever it stands now. The scan of the checkpoint is waited for
+        again (A, the scan-done service or the fixed scan time): nobody knows whether it
+        finished while ESS was down."""
+        state = checkpoint.load(self.out, {"journal": self.journal, "robot": None})
+        self.lidar_ply, self.planned = state["lidar_ply"], state["planned"]
+        self.node.trajectory = state["trajectory"]
+        c = self.controller = state["controller"]
+        c.robot = self._interfaces(first_cloud_seen=True)
+        self._scans = c.scans
+        self.journal.write("resume", scans=c.scans, t=state["t"], state=c.state.value)
+        return self._loop(signals, progress, checkpoint_t=state["t"])
+
+    def _interfaces(self, first_cloud_seen: bool = False) -> RobotInterfaces:
+        node = self.node
         lidar = _UsedClouds(node, self.lidar_ply, self.journal)
-        robot = RobotInterfaces(navigation=self.nav, scanner=node, lidar=lidar,
-                                localisation=node, clock=node, operator=node)
-        c = self.controller = Controller(robot, phase, config, self.journal, pk, max_sps)
+        lidar.first = not first_cloud_seen
+        return RobotInterfaces(navigation=self.nav, scanner=node, lidar=lidar,
+                               localisation=node, clock=node, operator=node)
+
+    def _loop(self, signals: StopSignals, progress: bool, checkpoint_t: float | None) -> str:
+        """Ticks the controller until the experiment is over or a signal stops it."""
+        node, config, c = self.node, self.config, self.controller
         node.controller = c
         self._publish_plan()
-        bar = tqdm(total=c.max_sps, desc="mission", unit="scan", disable=not progress)
+        bar = tqdm(total=c.max_sps, initial=c.scans, desc="mission", unit="scan",
+                   disable=not progress)
         reason = None
         try:
             _spin_for(self.executor, 0.2)  # the clock as it is after planning
-            node.t0_ns = node.ros_now_ns()  # mission time 0: the first scan starts now
-            c.start()
+            if checkpoint_t is None:
+                node.t0_ns = node.ros_now_ns()  # mission time 0: the first scan starts now
+                c.start()
+            else:  # the mission clock goes on from the checkpoint
+                node.t0_ns = node.ros_now_ns() - int(checkpoint_t * 1e9)
+                if c.state is State.SCANNING:
+                    node.start_scan(None)
             self._timer = node.create_timer(1.0 / config.ros.step_rate_hz, self._tick,
                                             clock=node.steady_clock)
             while not c.done:
@@ -194,9 +243,21 @@ class RobotMission:
         if c.scans != self._scans:
             self._scans = c.scans
             self._publish_sps()
+            self._checkpoint()
         if self.node.now() - self._models_at >= self.config.ros.model_period_s:
             self._models_at = self.node.now()
             self._publish_models()
+
+    def _checkpoint(self) -> None:
+        """After every scan (the static model updated, the next SP chosen): the models, then
+        what a resume needs (ess.checkpoint); the ROS side is made again by the resume."""
+        c, node = self.controller, self.node
+        write_models(c.phase, self.out)
+        state = {"controller": c, "planned": self.planned, "trajectory": node.trajectory,
+                 "lidar_ply": self.lidar_ply, "t": node.now()}
+        checkpoint.save(self.out, {"kind": "ros", "prior": str(self.prior_path.resolve()),
+                                   "scans": c.scans, "t": state["t"]},
+                        state, {"journal": self.journal, "robot": c.robot})
 
     def _stop(self, reason: str) -> str:
         """Stop the robot where it is, let the cancel go out, and say why in the journal."""
@@ -245,7 +306,8 @@ class RobotMission:
             node.trajectory.append((node.now(), last[0], last[1], last[3]))
         if self.controller is not None:
             write_models(self.controller.phase, out)
-        self.lidar_ply.close()
+        if self.lidar_ply is not None:
+            self.lidar_ply.close()
         write_trajectory(node.trajectory, out / "trajectory.csv")
         self.journal.close()
         events = read_journal(out / "journal.jsonl")
@@ -255,3 +317,5 @@ class RobotMission:
         plot_mission(self.prior.grid, route, events, tuple(start), out / "mission.png",
                      title=f"{Path(self.prior.source).name}: {scans} scans, "
                            f"{node.now() / 60:.0f} min (robot)")
+        if self.controller is not None and self.controller.done:
+            checkpoint.remove(out)  # over: nothing to resume (a signal keeps it)
