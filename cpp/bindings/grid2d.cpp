@@ -32,15 +32,8 @@ py::array vectorToArray(std::vector<T>&& v, std::vector<py::ssize_t> shape,
 std::vector<py::ssize_t> shapeOf(const Grid2D& g) { return {g.height(), g.width()}; }
 
 Grid2D readAndProject(const std::string& path, double z_min, double z_max) {
-  std::unique_ptr<octomap::OcTree> tree;
-  if (path.size() > 3 && path.compare(path.size() - 3, 3, ".bt") == 0) {
-    tree = std::make_unique<octomap::OcTree>(0.1);  // readBinary takes the file's resolution
-    if (!tree->readBinary(path)) throw std::invalid_argument("cannot read octree " + path);
-  } else {
-    tree.reset(dynamic_cast<octomap::OcTree*>(octomap::AbstractOcTree::read(path)));
-    if (!tree) throw std::invalid_argument("cannot read an OcTree from " + path);
-  }
-  return Grid2D::fromOcTree(*tree, z_min, z_max);
+  // OccupancyMap::read checks a corrupt or truncated file before OctoMap parses it.
+  return Grid2D::fromOcTree(ess::OccupancyMap::read(path).tree(), z_min, z_max);
 }
 
 }  // namespace

@@ -7,8 +7,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
+#include <iterator>
 #include <limits>
+#include <new>
+#include <sstream>
 #include <stdexcept>
 
 #include "ess/octree_walk.hpp"
@@ -49,14 +53,199 @@ class QuietStderr {
   int saved_;
 };
 
-// The node count a .bt header promises ("size N"), or -1 when the header has none.
-long headerNodeCount(const std::string& path) {
+// OctoMap's readers trust the file: they recurse once per inner node with no depth limit
+// and go on reading past the end of the data, so a corrupt body overflows the stack or
+// builds a tree out of garbage. A file is therefore read into memory and checked here first:
+// the header parsed exactly as OctoMap parses it, then the node stream walked as OctoMap
+// walks it (depth <= 16, every byte present, the node count the header promises). Only then
+// does OctoMap parse the same bytes.
+constexpr int kTreeDepth = 16;
+
+struct TreeFile {
+  std::string bytes;
+  std::string id;
+  bool has_size = false;  // OctoMap takes a missing "size" for 0; we refuse it
+  unsigned size = 0;
+  double res = 0.0;
+  size_t data = 0;  // offset of the node stream
+};
+
+std::string readAll(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  std::string line;
-  while (std::getline(in, line) && line != "data") {
-    if (line.rfind("size ", 0) == 0) return std::atol(line.c_str() + 5);
+  if (!in) throw std::runtime_error(path + ": cannot open file");
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw std::runtime_error(path + ": cannot read file");
+  return bytes;
+}
+
+// AbstractOcTree::readHeader of OctoMap 1.9, token for token, so the data start where
+// OctoMap will look for them.
+bool readHeader(std::istream& s, std::string& id, unsigned& size, double& res, bool& has_size) {
+  has_size = false;
+  id.clear();
+  size = 0;
+  res = 0.0;
+  std::string token;
+  bool header_read = false;
+  auto skip_line = [&s] {
+    char c;
+    do {
+      c = char(s.get());
+    } while (s.good() && c != '\n');
+  };
+  while (s.good() && !header_read) {
+    s >> token;
+    if (token == "data") {
+      header_read = true;
+      skip_line();
+    } else if (token.compare(0, 1, "#") == 0) {
+      skip_line();
+    } else if (token == "id") {
+      s >> id;
+    } else if (token == "res") {
+      s >> res;
+    } else if (token == "size") {
+      s >> size;
+      has_size = true;
+    } else {
+      skip_line();
+    }
   }
-  return -1;
+  if (id == "1") id = "OcTree";  // OctoMap's deprecated id
+  return header_read && !id.empty();
+}
+
+TreeFile parseTreeFile(const std::string& path, bool binary) {
+  TreeFile f;
+  f.bytes = readAll(path);
+  std::istringstream s(f.bytes, std::ios::binary);
+  std::string line;
+  std::getline(s, line);
+  const std::string magic = binary ? "# Octomap OcTree binary file" : "# Octomap OcTree file";
+  const std::string what = binary ? "OctoMap binary tree (.bt)" : "OctoMap tree (.ot)";
+  if (line.compare(0, magic.size(), magic) == 0) {
+    if (!readHeader(s, f.id, f.size, f.res, f.has_size))
+      throw std::runtime_error(path + ": not a valid " + what + ": header without id or data");
+    const auto pos = s.tellg();
+    f.data = pos < 0 ? f.bytes.size() : size_t(pos);
+  } else if (binary && f.bytes.size() >= 16 && f.bytes.compare(0, 4, "\x03\0\0\0", 4) == 0) {
+    // OctoMap's legacy binary header: int32 3, double resolution, uint32 node count.
+    f.id = "OcTree";
+    std::memcpy(&f.res, f.bytes.data() + 4, sizeof(double));
+    std::memcpy(&f.size, f.bytes.data() + 12, sizeof(unsigned));
+    f.has_size = true;
+    f.data = 16;
+  } else {
+    throw std::runtime_error(path + ": not a valid " + what + ": first line is not '" + magic +
+                             "'");
+  }
+  if (!(std::isfinite(f.res) && f.res > 0.0))
+    throw std::runtime_error(path + ": not a valid " + what +
+                             ": resolution is not a positive number");
+  if (!f.has_size) throw std::runtime_error(path + ": OctoMap header has no 'size' line");
+  return f;
+}
+
+// Counts the nodes of OctoMap's node stream from `pos`, as readBinaryNode (.bt: two bytes of
+// 2-bit child codes per inner node) or readNodesRecurs (.ot: a float log-odds and a child
+// bit mask per node) would create them; throws on missing bytes or nodes below depth 16.
+class NodeStream {
+ public:
+  NodeStream(const TreeFile& f, const std::string& path) : f_(f), path_(path), pos_(f.data) {}
+
+  size_t binaryTree() {
+    count_ = 1;  // the root
+    binaryNode(0);
+    return count_;
+  }
+  size_t fullTree() {
+    count_ = 1;
+    fullNode(0);
+    return count_;
+  }
+
+ private:
+  const unsigned char* take(size_t n) {
+    if (f_.bytes.size() - pos_ < n) fail("the data end in the middle of a node (truncated?)");
+    const auto* p = reinterpret_cast<const unsigned char*>(f_.bytes.data()) + pos_;
+    pos_ += n;
+    return p;
+  }
+  [[noreturn]] void fail(const std::string& why) const {
+    throw std::runtime_error(path_ + ": truncated or corrupt OctoMap tree at byte " +
+                             std::to_string(pos_) + ": " + why);
+  }
+  void binaryNode(int depth) {
+    const unsigned char* b = take(2);
+    const unsigned bits = unsigned(b[0]) | unsigned(b[1]) << 8;
+    bool inner[8];
+    for (int i = 0; i < 8; ++i) {
+      const unsigned code = (bits >> (2 * i)) & 3u;  // bit 2i: free, bit 2i+1: occupied
+      inner[i] = code == 3u;
+      if (code != 0u) ++count_;
+      if (inner[i] && depth + 1 >= kTreeDepth) fail("an inner node below the deepest level");
+    }
+    for (int i = 0; i < 8; ++i)
+      if (inner[i]) binaryNode(depth + 1);
+  }
+  void fullNode(int depth) {
+    float value;
+    std::memcpy(&value, take(sizeof(float)), sizeof(float));
+    if (!std::isfinite(value)) fail("a node's log-odds is not a finite number");
+    const unsigned children = *take(1);
+    if (children != 0u && depth >= kTreeDepth) fail("a node below the deepest level");
+    for (int i = 0; i < 8; ++i)
+      if (children >> i & 1u) {
+        ++count_;
+        fullNode(depth + 1);
+      }
+  }
+
+  const TreeFile& f_;
+  const std::string& path_;
+  size_t pos_;
+  size_t count_ = 0;
+};
+
+void checkCount(const std::string& path, unsigned expected, size_t got) {
+  if (got != expected)
+    throw std::runtime_error(path + ": truncated or corrupt OctoMap tree (header promises " +
+                             std::to_string(expected) + " nodes, the data hold " +
+                             std::to_string(got) + ")");
+}
+
+OccupancyMap readChecked(const std::string& path) {
+  const bool binary = endsWith(path, ".bt");
+  if (!binary && !endsWith(path, ".ot"))
+    throw std::runtime_error(path + ": unknown map format, expected .bt or .ot");
+  const TreeFile f = parseTreeFile(path, binary);
+  if (!binary && f.id != "OcTree")
+    throw std::runtime_error(path + ": .ot file holds a " + f.id + ", expected an OcTree");
+  if (f.size == 0) {  // an empty tree: OctoMap writes no data (and .ot would read a root)
+    if (f.data < f.bytes.size())
+      throw std::runtime_error(path + ": truncated or corrupt OctoMap tree (header promises 0 " +
+                               "nodes, " + std::to_string(f.bytes.size() - f.data) +
+                               " bytes of data follow)");
+    return OccupancyMap(f.res);
+  }
+  NodeStream nodes(f, path);
+  checkCount(path, f.size, binary ? nodes.binaryTree() : nodes.fullTree());
+  std::istringstream s(f.bytes, std::ios::binary);
+  QuietStderr quiet;
+  if (binary) {
+    auto tree = std::make_unique<octomap::OcTree>(f.res);
+    if (!tree->readBinary(s))
+      throw std::runtime_error(path + ": not a valid OctoMap binary tree (.bt)");
+    checkCount(path, f.size, tree->size());
+    return OccupancyMap(std::move(tree));
+  }
+  std::unique_ptr<octomap::AbstractOcTree> any(octomap::AbstractOcTree::read(s));
+  auto* tree = dynamic_cast<octomap::OcTree*>(any.get());
+  if (!tree) throw std::runtime_error(path + ": not a valid OctoMap tree (.ot)");
+  any.release();
+  std::unique_ptr<octomap::OcTree> owned(tree);
+  checkCount(path, f.size, owned->size());
+  return OccupancyMap(std::move(owned));
 }
 
 bool finiteRow(const PointsRef& p, Eigen::Index i) {
@@ -73,35 +262,13 @@ OccupancyMap::OccupancyMap(double resolution) {
 OccupancyMap::OccupancyMap(std::unique_ptr<octomap::OcTree> tree) : tree_(std::move(tree)) {}
 
 OccupancyMap OccupancyMap::read(const std::string& path) {
-  std::ifstream probe(path, std::ios::binary);
-  if (!probe) throw std::runtime_error(path + ": cannot open file");
-  probe.close();
-  QuietStderr quiet;
-  if (endsWith(path, ".bt")) {
-    auto tree = std::make_unique<octomap::OcTree>(0.1);
-    // readBinary prints to stderr and returns false on a corrupt header or body.
-    if (!tree->readBinary(path) || tree->getResolution() <= 0.0)
-      throw std::runtime_error(path + ": not a valid OctoMap binary tree (.bt)");
-    // OctoMap accepts a truncated body silently; the header's node count tells.
-    const long expected = headerNodeCount(path);
-    if (expected < 0) throw std::runtime_error(path + ": OctoMap header has no 'size' line");
-    if (long(tree->size()) != expected)
-      throw std::runtime_error(
-          path + ": truncated or corrupt OctoMap binary tree (header promises " +
-          std::to_string(expected) + " nodes, read " + std::to_string(tree->size()) + ")");
-    return OccupancyMap(std::move(tree));
+  try {
+    return readChecked(path);
+  } catch (const std::bad_alloc&) {
+    throw std::runtime_error(path + ": out of memory while reading the map");
+  } catch (const std::length_error&) {
+    throw std::runtime_error(path + ": out of memory while reading the map");
   }
-  if (endsWith(path, ".ot")) {
-    std::unique_ptr<octomap::AbstractOcTree> any(octomap::AbstractOcTree::read(path));
-    if (!any) throw std::runtime_error(path + ": not a valid OctoMap tree (.ot)");
-    auto* tree = dynamic_cast<octomap::OcTree*>(any.get());
-    if (!tree)
-      throw std::runtime_error(path + ": .ot file holds a " + any->getTreeType() +
-                               ", expected an OcTree");
-    any.release();
-    return OccupancyMap(std::unique_ptr<octomap::OcTree>(tree));
-  }
-  throw std::runtime_error(path + ": unknown map format, expected .bt or .ot");
 }
 
 void OccupancyMap::write(const std::string& path) const {

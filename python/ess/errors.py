@@ -13,4 +13,6 @@ class InputError(Exception):
         if field is not None:
             where.append(f"field '{field}'")
         self.path, self.row, self.field = path, row, field
-        super().__init__(f"{': '.join(where)}: {message}" if where else message)
+        text = f"{': '.join(where)}: {message}" if where else message
+        # One line, whatever a file or a library put into it (str.splitlines' line breaks).
+        super().__init__(" ".join(text.splitlines()))

@@ -7,6 +7,7 @@
 #include <iterator>
 #include <limits>
 #include <string>
+#include <utility>
 
 #include "ess/occupancy_map.hpp"
 
@@ -101,6 +102,83 @@ TEST(OccupancyMap, TruncatedRealFileThrows) {
   std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
   EXPECT_THROW(OccupancyMap::read(cut), std::runtime_error);
   std::remove(cut.c_str());
+}
+
+namespace {
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+void spit(const std::string& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary) << bytes;
+}
+
+// A small map written in `ext`: its bytes, and the offset where its node data start.
+std::pair<std::string, size_t> smallMapFile(const std::string& ext) {
+  OccupancyMap map(0.2);
+  Points pts(40, 3);
+  for (int i = 0; i < 40; ++i) pts.row(i) << 0.1 * i, -0.07 * i, 0.05 * (i % 7);
+  map.setOccupied(pts);
+  const std::string path = testing::TempDir() + "/ess_small" + ext;
+  map.write(path);
+  std::string bytes = slurp(path);
+  std::remove(path.c_str());
+  return {bytes, bytes.find("data\n") + 5};
+}
+
+}  // namespace
+
+TEST(OccupancyMap, CorruptNodeDataIsRefusedBeforeOctoMapParsesIt) {
+  // OctoMap recurses once per inner node without a depth limit: 0xFF bytes (every child an
+  // inner node) overflowed the stack; a truncated .ot was accepted with garbage nodes.
+  for (const std::string ext : {".bt", ".ot"}) {
+    const auto [bytes, data] = smallMapFile(ext);
+    const std::string path = testing::TempDir() + "/ess_corrupt" + ext;
+    spit(path, bytes.substr(0, data) + std::string(400000, '\xff'));
+    EXPECT_THROW(OccupancyMap::read(path), std::runtime_error) << ext;
+    spit(path, bytes.substr(0, data + (bytes.size() - data) / 2));
+    EXPECT_THROW(OccupancyMap::read(path), std::runtime_error) << ext;
+    spit(path, bytes.substr(0, data));
+    EXPECT_THROW(OccupancyMap::read(path), std::runtime_error) << ext;
+    // Every single flipped byte: a map or a runtime_error, never a crash or another type.
+    for (size_t i = 0; i < bytes.size(); ++i) {
+      std::string flipped = bytes;
+      flipped[i] = char(~flipped[i]);
+      spit(path, flipped);
+      try {
+        const OccupancyMap map = OccupancyMap::read(path);
+        EXPECT_GT(map.resolution(), 0.0);
+      } catch (const std::runtime_error&) {
+      }
+    }
+    std::remove(path.c_str());
+  }
+}
+
+TEST(OccupancyMap, EmptyMapsAndBadResolutions) {
+  for (const std::string ext : {".bt", ".ot"}) {
+    const std::string path = testing::TempDir() + "/ess_empty" + ext;
+    OccupancyMap(0.3).write(path);
+    const OccupancyMap back = OccupancyMap::read(path);
+    EXPECT_DOUBLE_EQ(back.resolution(), 0.3) << ext;
+    EXPECT_EQ(back.numLeafNodes(), 0u) << ext;
+    std::string bytes = slurp(path);
+    bytes.replace(bytes.find("res 0.3"), 7, "res -0.3");
+    spit(path, bytes);
+    EXPECT_THROW(OccupancyMap::read(path), std::runtime_error) << ext;
+    std::remove(path.c_str());
+  }
+  // OctoMap's legacy .bt header (int32 3, double res, uint32 size) with a NaN resolution.
+  std::string legacy("\x03\0\0\0", 4);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  legacy.append(reinterpret_cast<const char*>(&nan), sizeof nan);
+  legacy.append(std::string("\x01\0\0\0\0\0", 6));
+  const std::string path = testing::TempDir() + "/ess_legacy.bt";
+  spit(path, legacy);
+  EXPECT_THROW(OccupancyMap::read(path), std::runtime_error);
+  std::remove(path.c_str());
 }
 
 TEST(OccupancyMap, ReadsRealGeb079) {

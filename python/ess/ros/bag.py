@@ -322,6 +322,7 @@ def _open(path: Path) -> Iterator[Reader]:
     try:
         reader = Reader(path)
         reader.open()
+        reader.topics  # noqa: B018 - computed from metadata.yaml's counts, which may be junk
     except _CORRUPT as exc:
         raise InputError(f"cannot read the bag: {_why(exc)}", path=path) from exc
     try:

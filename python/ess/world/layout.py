@@ -24,7 +24,14 @@ from trimesh.transformations import euler_matrix
 
 from ..errors import InputError
 from ..fileio import atomic_path
-from .templates import template_exists, template_kind, template_names
+from .paths import confined
+from .templates import (
+    is_mesh_path,
+    resolve_mesh_path,
+    template_exists,
+    template_kind,
+    template_names,
+)
 
 POSE_FIELDS = ("x", "y", "z", "roll", "pitch", "yaw")
 COLUMNS = ("name",) + POSE_FIELDS + ("template",)
@@ -110,8 +117,11 @@ def validate(layout: Layout, path=None, rows: list[int] | None = None,
                         + list(obj.shift or ())):
             if not math.isfinite(v):
                 raise InputError(f"{f} must be finite", path=path, row=row, field=f)
+        if is_mesh_path(obj.template):  # a mesh file must lie in the layout's folder
+            confined(resolve_mesh_path(obj.template, layout.base_dir), [layout.base_dir],
+                     source=path, what=f"template {obj.template!r}", row=row, field="template")
         if not template_exists(obj.template, layout.base_dir):
-            raise InputError(f"unknown template '{obj.template}': neither a procedural template "
+            raise InputError(f"unknown template {obj.template!r}: neither a procedural template "
                              f"({', '.join(template_names())}) nor an existing mesh file",
                              path=path, row=row, field="template")
     return layout
@@ -120,7 +130,7 @@ def validate(layout: Layout, path=None, rows: list[int] | None = None,
 def _number(text, path, row, field) -> float:
     try:
         value = float(text) if not isinstance(text, bool) else math.nan  # YAML true is no number
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: an int beyond any float
         value = math.nan
     if not math.isfinite(value):
         raise InputError(f"expected a finite number, got {text!r}", path=path, row=row,
@@ -196,7 +206,7 @@ def _read_yaml(text: str, path: Path):
     try:
         data, root = yaml.safe_load(text), yaml.compose(text, Loader=yaml.SafeLoader)
     except yaml.YAMLError as exc:
-        raise InputError(f"not valid YAML: {exc}", path=path) from None
+        raise InputError(f"not valid YAML: {' '.join(str(exc).split())}", path=path) from None
     if not isinstance(data, dict) or not isinstance(data.get("hall"), dict) or \
             not isinstance(data.get("objects", []), list):
         raise InputError("expected a mapping {hall: {...}, objects: [...]}", path=path)
@@ -287,7 +297,7 @@ def _suffix(path: Path) -> str:
 
 def load_layout(path: str | os.PathLike) -> Layout:
     """Reads and validates a layout file (.csv, .yaml or .yml); template mesh paths in it are
-    relative to the file's folder."""
+    relative to the file's folder and must lie inside it (see ess.world.paths)."""
     path = Path(path)
     reader = _read_csv if _suffix(path) == ".csv" else _read_yaml
     try:

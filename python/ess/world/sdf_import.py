@@ -25,6 +25,7 @@ import trimesh
 
 from ess.errors import InputError
 from ess.fileio import output_folder
+from ess.keys import KEY_OFFSET
 from ess.world.layout import Layout, Placement, save_layout
 from ess.world.sdf_geometry import GeometryBuilder
 from ess.world.sdf_model import ModelLibrary, search_paths
@@ -60,6 +61,10 @@ def _add_template(builder: GeometryBuilder, inst: Instance, templates: dict,
         log.warning("%s: model '%s' has no visual geometry; not placed", world_path, inst.name)
         return None
     mesh.apply_transform(np.diag([*inst.scale, 1.0]))
+    if not np.all(np.isfinite(mesh.vertices)):
+        raise InputError(f"model '{inst.name}': its geometry has coordinates that are not finite "
+                         "numbers; expected finite sizes, <scale>s and Collada <unit meter>",
+                         inst.sdf_path)
     lo, hi = mesh.bounds
     shift = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
     mesh.apply_translation(-shift)
@@ -70,6 +75,17 @@ def _add_template(builder: GeometryBuilder, inst: Instance, templates: dict,
     return f"templates/{stem}_{n}.obj", shift
 
 
+def _check_range(mesh: trimesh.Trimesh, name: str, world_path: Path, resolution: float) -> None:
+    """The placed model must lie where OctoMap has keys: ±32768 voxels around the origin."""
+    limit = KEY_OFFSET * resolution
+    lo, hi = mesh.bounds
+    if not (np.all(np.isfinite(mesh.bounds)) and np.all(lo > -limit) and np.all(hi < limit)):
+        raise InputError(f"model '{name}' reaches from {np.round(lo, 3).tolist()} to "
+                         f"{np.round(hi, 3).tolist()} m; at resolution {resolution:g} m a world "
+                         f"must lie within ±{limit:g} m of the origin (OctoMap's key range)",
+                         world_path)
+
+
 def read_sdf_world(world_path: str | os.PathLike, resolution: float = 0.1,
                    model_paths: Sequence[str | os.PathLike] = (),
                    honour_up_axis: bool = False) -> ImportedWorld:
@@ -78,7 +94,9 @@ def read_sdf_world(world_path: str | os.PathLike, resolution: float = 0.1,
     if not (isinstance(resolution, (int, float)) and math.isfinite(resolution) and resolution > 0):
         raise InputError(f"resolution {resolution!r}: expected a positive number of metres",
                          field="resolution")
-    library = ModelLibrary(search_paths(world_path, model_paths))
+    paths = search_paths(world_path, model_paths)
+    # URIs may name files in the world's folder and the model paths, nowhere else.
+    library = ModelLibrary(paths, roots=[world_path.parent, *paths])
     builder = GeometryBuilder(library, honour_up_axis)
     made: dict[tuple, tuple[str, np.ndarray] | None] = {}  # key -> (template, shift)
     templates: dict[str, trimesh.Trimesh] = {}
@@ -95,6 +113,7 @@ def read_sdf_world(world_path: str | os.PathLike, resolution: float = 0.1,
                                pitch=math.degrees(pitch), yaw=math.degrees(yaw), template=name))
         placed.append(templates[name].copy().apply_transform(
             pose_matrix(x, y, z, roll, pitch, yaw)))
+        _check_range(placed[-1], inst.name, world_path, resolution)
     if not placed:
         raise InputError("no renderable geometry: expected models with <visual> meshes or "
                          "shapes (box, cylinder, sphere, plane)", world_path)

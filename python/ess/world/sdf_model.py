@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ess.errors import InputError
+from ess.world.paths import confined
 from ess.world.sdf_pose import pose_of
 
 # Environment variables Gazebo classic, Ignition and gz-sim read model folders from.
@@ -54,17 +55,29 @@ def _version_key(text: str) -> tuple[int, ...]:
         return (0,)
 
 
-class ModelLibrary:
-    """Resolves includes and URIs against model paths; reads each model file once."""
+def _is(path: Path, test: str) -> bool:
+    try:
+        return getattr(path, test)()
+    except (OSError, ValueError):  # a name too long for the file system, a NUL byte
+        return False
 
-    def __init__(self, paths: list[Path]):
+
+class ModelLibrary:
+    """Resolves includes and URIs against model paths; reads each model file once.
+
+    Every file a URI, an include or a model.config names must lie inside `roots` (the world's
+    folder and the model paths; see ess.world.paths): others are refused, not read.
+    """
+
+    def __init__(self, paths: list[Path], roots: Sequence[Path] | None = None):
         self.paths = paths
+        self.roots = list(paths if roots is None else roots)
         self._models: dict[Path, ET.Element] = {}
 
     def model_dir(self, name: str, referrer: Path, element: str) -> Path:
         for root in self.paths:
             cand = root / name
-            if (cand / "model.config").is_file() or (cand / "model.sdf").is_file():
+            if _is(cand / "model.config", "is_file") or _is(cand / "model.sdf", "is_file"):
                 return cand
         searched = ", ".join(str(p) for p in self.paths) or "no existing model folder"
         raise InputError(
@@ -88,7 +101,8 @@ class ModelLibrary:
                                  referrer)
             path = Path(uri.removeprefix("file://"))
             path = path if path.is_absolute() else referrer.parent / path
-        if not path.exists():
+        confined(path, self.roots, source=referrer, what=f"{element}: '{uri}'")
+        if not _is(path, "exists"):
             raise InputError(f"{element}: '{uri}' resolves to {path}, which does not exist",
                              referrer)
         return path
@@ -102,7 +116,9 @@ class ModelLibrary:
         if not entries:
             return folder / "model.sdf"
         best = max(entries, key=lambda e: _version_key(e.get("version", "0")))
-        return folder / (best.text or "model.sdf").strip()
+        text = (best.text or "model.sdf").strip()
+        return confined(folder / text, self.roots, source=config,
+                        what=f"<sdf>{text}</sdf>")
 
     def load(self, sdf_path: Path, referrer: Path) -> ET.Element:
         """The `<model>` element of a model file (read once)."""
@@ -123,8 +139,8 @@ class ModelLibrary:
         if not uri:
             raise InputError("<include> without <uri>; expected model://NAME", referrer)
         target = self.resolve(uri, referrer, f"<include> <uri>{uri}</uri>")
-        sdf_path = self.model_file(target) if target.is_dir() else target
-        if not sdf_path.is_file():
+        sdf_path = self.model_file(target) if _is(target, "is_dir") else target
+        if not _is(sdf_path, "is_file"):
             raise InputError(f"<include> {uri}: model file {sdf_path} does not exist", referrer)
         model = self.load(sdf_path, referrer)
         name = (inc.findtext("name") or "").strip() or model.get("name", sdf_path.parent.name)

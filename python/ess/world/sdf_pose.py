@@ -52,6 +52,9 @@ def parse_pose(elem: ET.Element | None, path: Path) -> np.ndarray:
     t = np.eye(4)
     t[:3, 3] = values[:3]
     if quat:
+        if not math.hypot(*values[3:]) > 0:  # also catches a norm that overflows to inf
+            raise InputError(f"<pose> '{elem.text.strip()}': the quaternion qx qy qz qw is "
+                             "zero; expected a rotation", path)
         t[:3, :3] = Rotation.from_quat(values[3:]).as_matrix()
     else:
         angles = np.array(values[3:])

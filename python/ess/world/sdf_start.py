@@ -11,6 +11,7 @@ are usually authored around it); otherwise the such cell nearest to the hall cen
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -22,6 +23,7 @@ log = logging.getLogger(__name__)
 BAND = (0.1, 0.9)  # m: the 2D projection band of the PK planner (DESIGN: planning)
 ROBOT_RADIUS = 0.5  # m: half the Husky's ~1.0 m length
 _MAX_SAMPLES = 4_000_000  # per mesh; keeps huge, finely gridded worlds in memory
+_MAX_CELLS = 4_000_000  # of the start search grid (a 200 x 200 m hall at 0.1 m)
 
 
 def _band_points(mesh: trimesh.Trimesh, spacing: float, rng: np.random.Generator) -> np.ndarray:
@@ -41,6 +43,9 @@ def free_start(meshes: Sequence[trimesh.Trimesh], lo: np.ndarray, hi: np.ndarray
                resolution: float, seed: int = 0) -> tuple[float, float]:
     """(x, y) of a free start cell centre in the world frame; see the module docstring."""
     rng = np.random.default_rng(seed)
+    cells = np.prod(np.maximum(np.ceil((hi - lo) / resolution), 1))
+    if cells > _MAX_CELLS:  # a huge world: search on coarser cells, in bounded memory
+        resolution *= math.ceil(math.sqrt(cells / _MAX_CELLS))
     shape = np.maximum(np.ceil((hi - lo) / resolution).astype(int), 1)
     occupied = np.zeros(shape, bool)
     for mesh in meshes:

@@ -77,6 +77,13 @@ def resolve_mesh_path(template: str, base_dir: str | os.PathLike | None) -> Path
     return path
 
 
+def _is_file(path: Path) -> bool:
+    try:
+        return path.is_file()
+    except (OSError, ValueError):  # a name too long for the file system, a NUL byte
+        return False
+
+
 def load_template(name_or_path: str, base_dir: str | os.PathLike | None = None
                   ) -> trimesh.Trimesh:
     """A procedural template by name, or a mesh file by path relative to `base_dir`."""
@@ -84,7 +91,7 @@ def load_template(name_or_path: str, base_dir: str | os.PathLike | None = None
         return make_template(name_or_path)
     if is_mesh_path(name_or_path):
         path = resolve_mesh_path(name_or_path, base_dir)
-        if not path.is_file():
+        if not _is_file(path):
             raise InputError("template mesh file not found", path=path, field="template")
         return _loaded(str(path.resolve()), path.stat().st_mtime_ns).copy()
     return make_template(name_or_path)  # raises InputError listing the valid names
@@ -94,7 +101,7 @@ def template_exists(name_or_path: str, base_dir: str | os.PathLike | None = None
     """True for a procedural name or an existing mesh file (without loading it)."""
     if name_or_path in _BUILDERS:
         return True
-    return is_mesh_path(name_or_path) and resolve_mesh_path(name_or_path, base_dir).is_file()
+    return is_mesh_path(name_or_path) and _is_file(resolve_mesh_path(name_or_path, base_dir))
 
 
 def footprint(mesh: trimesh.Trimesh, matrix: np.ndarray | None = None) -> np.ndarray:
