@@ -20,6 +20,15 @@ py::array_t<int8_t> toArray(std::vector<int8_t>&& v) {
   return py::array_t<int8_t>({py::ssize_t(heap->size())}, {sizeof(int8_t)}, heap->data(), owner);
 }
 
+py::bytes mapBytes(const OccupancyMap& self) {
+  std::string bytes;
+  {
+    py::gil_scoped_release release;
+    bytes = self.toBytes();
+  }
+  return py::bytes(bytes);
+}
+
 }  // namespace
 
 void define_occupancy_map(py::module_& m) {
@@ -33,15 +42,15 @@ void define_occupancy_map(py::module_& m) {
                   py::call_guard<py::gil_scoped_release>())
       .def("write", &OccupancyMap::write, py::arg("path"), py::call_guard<py::gil_scoped_release>())
       .def_property_readonly("resolution", &OccupancyMap::resolution)
-      .def(py::pickle(  // a mission's checkpoint: the same map, bit for bit
-          [](const OccupancyMap& self) {
-            std::string bytes;
-            {
-              py::gil_scoped_release release;
-              bytes = self.toBytes();
-            }
-            return py::bytes(bytes);
-          },
+      .def("to_bytes", &mapBytes,
+           "The whole map (sensor model and every node's log-odds) as bytes: from_bytes() of\n"
+           "them goes on exactly as this map would (mission checkpoints).")
+      .def_static(
+          "from_bytes",
+          [](const py::bytes& bytes) { return OccupancyMap::fromBytes(std::string(bytes)); },
+          py::arg("data"), "The map to_bytes() wrote; RuntimeError on other bytes.")
+      .def(py::pickle(
+          &mapBytes,
           [](const py::bytes& bytes) { return OccupancyMap::fromBytes(std::string(bytes)); }))
       .def("num_leaf_nodes", &OccupancyMap::numLeafNodes)
       .def("insert_point_cloud", &OccupancyMap::insertPointCloud, py::arg("points"),

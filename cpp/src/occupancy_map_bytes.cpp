@@ -1,5 +1,6 @@
 // OccupancyMap <-> bytes (checkpoints): a small header (resolution, sensor model, node count),
-// then OctoMap's own node stream (writeData/readData: every node's log-odds, unpruned).
+// then OctoMap's own node stream (as writeData writes it and readData reads it: every node's
+// log-odds, unpruned).
 #include <cstring>
 #include <memory>
 #include <sstream>
@@ -14,19 +15,32 @@ constexpr char kMagic[] = "ESS-OCCUPANCY-MAP-1\n";
 // resolution, hit, miss, threshold, clamping min, clamping max, node count
 constexpr int kHeaderValues = 7;
 
+// OcTreeBaseImpl::writeNodesRecurs, byte for byte (a node's float log-odds, then one bit per
+// child that exists, depth first), into a plain buffer: OctoMap's own version makes two
+// std::ostream calls per node, seconds for the tens of millions of nodes of a hall's model.
+void appendNodes(const octomap::OcTree& tree, const octomap::OcTreeNode* node, std::string& out) {
+  const float value = node->getValue();
+  unsigned children = 0;
+  for (unsigned i = 0; i < 8; ++i)
+    if (tree.nodeChildExists(node, i)) children |= 1u << i;
+  out.append(reinterpret_cast<const char*>(&value), sizeof(value));
+  out.push_back(char(children));
+  for (unsigned i = 0; i < 8; ++i)
+    if (children & (1u << i)) appendNodes(tree, tree.getNodeChild(node, i), out);
+}
+
 }  // namespace
 
 std::string OccupancyMap::toBytes() const {
-  std::ostringstream out(std::ios::binary);
-  out.write(kMagic, sizeof(kMagic) - 1);
   const double header[kHeaderValues] = {tree_->getResolution(),       tree_->getProbHit(),
                                         tree_->getProbMiss(),         tree_->getOccupancyThres(),
                                         tree_->getClampingThresMin(), tree_->getClampingThresMax(),
                                         double(tree_->size())};
-  out.write(reinterpret_cast<const char*>(header), sizeof(header));
-  if (tree_->size() > 0) tree_->writeData(out);
-  if (!out) throw std::runtime_error("cannot serialise the map");
-  return out.str();
+  std::string out(kMagic, sizeof(kMagic) - 1);
+  out.reserve(out.size() + sizeof(header) + tree_->size() * (sizeof(float) + 1));
+  out.append(reinterpret_cast<const char*>(header), sizeof(header));
+  if (tree_->getRoot() != nullptr) appendNodes(*tree_, tree_->getRoot(), out);
+  return out;
 }
 
 OccupancyMap OccupancyMap::fromBytes(const std::string& bytes) {

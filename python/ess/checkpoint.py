@@ -106,8 +106,11 @@ def load(folder: Path, shared: dict):
         pickle.load(f)  # the header
         try:
             return _Unpickler(f, Path(folder), shared).load()
-        except (pickle.UnpicklingError, EOFError, AttributeError, ImportError) as err:
-            raise InputError(f"unreadable checkpoint ({err})", path=path) from None
+        except InputError:  # a file of the mission is not as the checkpoint left it
+            raise
+        except Exception as err:  # noqa: BLE001 - any damage: the checkpoint is unreadable
+            raise InputError(f"unreadable checkpoint ({type(err).__name__}: {err})",
+                             path=path) from None
 
 
 def remove(folder: Path) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -44,6 +45,10 @@ class _RayCasting:
         return self._raw.ray_keys(np.asarray(origin, float), np.asarray(end, float))
 
 
+def _map_from_bytes(data: bytes) -> OccupancyMap:
+    return OccupancyMap(_raw=_core._OccupancyMap.from_bytes(zlib.decompress(data)))
+
+
 class OccupancyMap(_RayCasting):
     """An OctoMap OcTree: occupied / free / unknown voxels at one resolution."""
 
@@ -53,6 +58,11 @@ class OccupancyMap(_RayCasting):
                 raise ValueError(f"resolution must be > 0, got {resolution}")
             _raw = _core._OccupancyMap(float(resolution))
         self._raw = _raw
+
+    def __reduce__(self):
+        # Mission checkpoints: every node's log-odds (C++ toBytes), zlib level 1: a hall's
+        # LiDAR model is about 15 times smaller, for half a second.
+        return _map_from_bytes, (zlib.compress(self._raw.to_bytes(), 1),)
 
     @classmethod
     def read(cls, path: str | os.PathLike) -> OccupancyMap:

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -40,6 +41,17 @@ TEST(OccupancyMapBytes, RoundTripKeepsEveryNodeAndGoesOnIdentically) {
   copy.updateInner();
   EXPECT_EQ(copy.toBytes(), map.toBytes());
   EXPECT_EQ(copy.states(next), map.states(next));
+}
+
+TEST(OccupancyMapBytes, NodeStreamIsOctoMapsOwn) {
+  OccupancyMap map(0.1);
+  map.insertPointCloud(randomCloud(2000, 4), Eigen::Vector3d(0.0, 0.0, 0.2));
+  std::ostringstream octomap_stream(std::ios::binary);
+  map.tree().writeData(octomap_stream);
+  const std::string ours = map.toBytes();
+  const std::string theirs = octomap_stream.str();
+  ASSERT_GT(ours.size(), theirs.size());
+  EXPECT_EQ(ours.substr(ours.size() - theirs.size()), theirs);  // after the header
 }
 
 TEST(OccupancyMapBytes, EmptyMapRoundTrips) {

@@ -120,11 +120,11 @@ class SimMission:
     # --- checkpoints (ess.checkpoint) ------------------------------------------------------
     def _checkpoint(self) -> None:
         """After every scan (its data gathered, the static model updated, the next SP chosen
-        and its coverage row written): the models, then the whole mission state."""
+        and its coverage row written): the whole mission state, models included. (The .bt
+        files are written at the end: a simulated mission's time is not the robot's.)"""
         scans = self.controller.scans
         if scans == self._saved:
             return
-        write_models(self.phase, self.out)
         csv = self.out / "coverage.csv"
         self._saved, self._coverage_bytes = scans, csv.stat().st_size if csv.is_file() else 0
         checkpoint.save(self.out, {"kind": "robot", "world": str(Path(self.truth.folder).resolve()),

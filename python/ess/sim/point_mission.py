@@ -177,7 +177,6 @@ class PointMission:
     # --- checkpoints (ess.checkpoint) ------------------------------------------------------
     def _checkpoint(self) -> None:
         """After every scan and its coverage row, before the next decision."""
-        write_models(self.phase, self.out)
         csv = self.out / "coverage.csv"
         self._coverage_bytes = csv.stat().st_size if csv.is_file() else 0
         checkpoint.save(self.out, {"kind": "point", "world": str(Path(self.truth.folder).resolve()),
