@@ -96,8 +96,9 @@ class Controller:
     @property
     def next_deadline(self) -> float:
         """The next time a timeout of the controller fires (a simulator jumps to it)."""
-        if self.state in (State.READY_TO_MOVE, State.MOVING, State.GOING_BACK,
-                          State.END_OF_EXPERIMENT):
+        if self.state in (State.MOVING, State.GOING_BACK):  # or the feedback's stuck check
+            return min(self._deadline, self._progress[1] + self.control.progress_timeout_s)
+        if self.state in (State.READY_TO_MOVE, State.END_OF_EXPERIMENT):
             return self._deadline
         if self.state is State.STUCK:
             return self._entered + self.control.stop_timeout_s

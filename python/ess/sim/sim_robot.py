@@ -96,6 +96,7 @@ class SimRobot:
         self.people: People | None = None
         self.objects = np.zeros((0, 5))  # cylinders a fault put into the hall (blocked goals)
         self._goal: tuple[float, float] | None = None  # the true goal being driven to
+        self._goal_believed = (math.nan, math.nan)  # ... and where the robot believes it is
         self._abort_at = self._stall_at = math.inf  # a goal's abort, a drive's stall
         self._stall_until = -math.inf  # the robot cannot move before this
         self._stall_remaining = math.nan  # the distance left when it stalled
@@ -160,10 +161,12 @@ class SimRobot:
                     self._fault("lidar_dropout", t, window=False)
                 return
             offset = self.faults.pose_offset(t)
-            believed = np.array(believed[:3], np.float64)
-            believed[:2] += offset[:2]
-            believed[2] = (believed[2] + offset[3] + math.pi) % (2 * math.pi) - math.pi
-            dz = float(offset[2])
+            if offset.any():
+                believed = np.array(believed[:3], np.float64)
+                believed[:2] += offset[:2]
+                if offset[3]:
+                    believed[2] = (believed[2] + offset[3] + math.pi) % (2 * math.pi) - math.pi
+                dz = float(offset[2])
         if self.people is not None or len(self.objects):
             occluders = self._occluders(t, true_pose)
             occluder_rng = self.faults.rng if self.people is None else self.people.rng
@@ -258,6 +261,14 @@ class SimRobot:
         """Plays the faults due at t (the clock is there)."""
         for when, kind, fields in self.faults.due(self._faults_until, t):
             self._fault(kind, when, **fields)
+            if (kind == "localisation_jump" and self._goal is not None
+                    and self._status is NavStatus.ACCEPTED and t >= self._stall_until):
+                # the stack follows its belief: the goal it drives to moves with the jump
+                self._stop_where_it_is()
+                dx, dy = self.faults.pose_offset(t)[:2]
+                bx, by = self._goal_believed
+                self._goal = (bx - float(dx), by - float(dy))
+                self._start_drive(*self._goal)
         self._faults_until = max(self._faults_until, t)
         if t >= self._abort_at:
             self._abort_at = math.inf
@@ -316,6 +327,7 @@ class SimRobot:
         self._stop_where_it_is()
         if self.faults is not None:
             self._abort_at = self._stall_at = math.inf
+            self._goal_believed = (float(x), float(y))
             if math.isfinite(x) and math.isfinite(y):  # the goal is where it believes it is
                 dx, dy = self.faults.pose_offset(self.body.t)[:2]
                 x, y = float(x - dx), float(y - dy)
