@@ -163,6 +163,7 @@ class LidarModel:
         self.config = config
         self.threads = threads
         self.directions = scan_directions(config)
+        self.last_occluded = np.zeros((0, 3))  # the last scan's points on occluders (true)
 
     @property
     def n_rays(self) -> int:
@@ -202,6 +203,8 @@ class LidarModel:
         if labels and world.has_reference and len(points):
             vox = world.voxel_index(end[kept])
             ids = np.where(vox >= 0, world.voxel_object_ids[vox], NO_OBJECT).astype(np.int32)
+        if occluders is not None:
+            self.last_occluded = np.zeros((0, 3))
         if occluders is not None and len(occluders):
             points, ids = self._occlude(origin, dirs, hit, ranges, kept, points, ids,
                                         occluders, occluder_rng)
@@ -223,5 +226,6 @@ class LidarModel:
         ray_of_point = np.flatnonzero(hit)[kept]
         keep = ~nearer[ray_of_point]
         extra, _ = measure(origin, dirs[nearer], occ[nearer], self.config, rng)
+        self.last_occluded = extra
         return (np.vstack([points[keep], extra]),
                 np.r_[ids[keep], np.full(len(extra), NO_OBJECT, np.int32)])

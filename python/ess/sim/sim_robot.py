@@ -95,6 +95,10 @@ class SimRobot:
         self.faults: Faults | None = None
         self.people: People | None = None
         self.objects = np.zeros((0, 5))  # cylinders a fault put into the hall (blocked goals)
+        # LiDAR points that ended on people or such objects, and the voxels they fell in
+        # (sorted packed keys, true positions): what the eraser has to clear again.
+        self.occluder_points = 0
+        self.occluder_keys = np.zeros(0, np.int64)
         self._goal: tuple[float, float] | None = None  # the true goal being driven to
         self._goal_believed = (math.nan, math.nan)  # ... and where the robot believes it is
         self._abort_at = self._stall_at = math.inf  # a goal's abort, a drive's stall
@@ -173,6 +177,11 @@ class SimRobot:
         points, origin = self.lidar_model.scan(self.truth, true_pose[:3], self.rng,
                                                reported_pose=believed[:3], occluders=occluders,
                                                occluder_rng=occluder_rng)
+        if occluders is not None and len(self.lidar_model.last_occluded):
+            seen = self.lidar_model.last_occluded
+            self.occluder_points += len(seen)
+            keys = pack_keys(coord_to_key(seen, self.truth.resolution))
+            self.occluder_keys = np.union1d(self.occluder_keys, keys)
         if dz:  # a localisation error in z lifts (or lowers) the registered cloud
             points = points + [0.0, 0.0, dz]
             origin = origin + [0.0, 0.0, dz]
