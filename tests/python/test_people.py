@@ -158,7 +158,7 @@ def test_people_stay_out_of_the_models(truth, tmp_path):
     reason, crowd = mission(truth, tmp_path / "people", **PEOPLE)
     assert reason == "reached 5 scanning positions"
     robot = crowd.robot
-    assert robot.occluder_points > 20_000  # they were seen: ~1/3 of what the LiDAR measured
+    assert robot.occluder_points > 20_000  # they were seen: ~7 % of the LiDAR's rays
     assert crowd.phase.filtered_points > plain.phase.filtered_points + 2000  # the operator
     # Both models against the static truth: people cost little. The operator's shadow over
     # the sector behind the robot costs most of it; what they leave costs the rest.
