@@ -196,17 +196,22 @@ def test_time_budget_ends_the_pk_phase_with_the_drive_home(truth, tmp_path):
     assert len(scans(events)) == 2  # the PK plan had 3 SPs
 
 
+class ShortPad:
+    """A pad with fewer buttons than the layout names (module level: a mission's checkpoint
+    pickles its operator)."""
+
+    def joy(self):
+        from ess.control import Joy
+
+        return Joy(axes=[1.0] * 6, buttons=[0] * 5)
+
+    def next_change(self, now):
+        return math.inf
+
+
 def test_a_short_joy_message_is_journaled_not_a_crash(truth, tmp_path):
     """A pad with fewer buttons than the layout names: one clear journal line, no crash."""
-    from ess.control import Joy
     from ess.sim.mission import SimMission
-
-    class ShortPad:
-        def joy(self):
-            return Joy(axes=[1.0] * 6, buttons=[0] * 5)
-
-        def next_change(self, now):
-            return math.inf
 
     (tmp_path / "m").mkdir()
     sim = SimMission(truth, load_config(overrides=FAST), tmp_path / "m", 0, [START, FAR], 2,
