@@ -94,6 +94,7 @@ class SimRobot:
         self._journalled = 0  # fault_log[:_journalled] are in the journal
         self.faults: Faults | None = None
         self.people: People | None = None
+        self._teleop: Teleop | None = None  # the pad of the teleop fault
         self.objects = np.zeros((0, 5))  # cylinders a fault put into the hall (blocked goals)
         # LiDAR points that ended on people or such objects, and the voxels they fell in
         # (sorted packed keys, true positions): what the eraser has to clear again.
