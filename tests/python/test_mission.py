@@ -83,18 +83,12 @@ def test_unreachable_sp_is_skipped_and_recorded(hall, tmp_path):
         [pytest.approx((1.5, 1.5), abs=0.11), pytest.approx((3.0, 8.0), abs=0.11)]
 
 
-def test_nan_points_are_dropped(hall, tmp_path, monkeypatch):
+def test_nan_points_are_dropped(hall, tmp_path):
     world = GroundTruth.load(hall)
-    mission = SimMission(world, config(), tmp_path, seed=0, pk_sps=[(1.5, 1.5)], total_sps=1,
+    # Every cloud gets 15 % more points that are not finite (ess.sim.faults).
+    faulty = config(**{"faults.bad_points.probability": 1.0, "faults.bad_points.fraction": 0.15})
+    mission = SimMission(world, faulty, tmp_path, seed=0, pk_sps=[(1.5, 1.5)], total_sps=1,
                          progress=False)
-    real_scan = mission.robot.lidar_model.scan
-
-    def with_nans(*args, **kwargs):
-        points, origin = real_scan(*args, **kwargs)
-        points[::7] = np.nan
-        return points, origin
-
-    monkeypatch.setattr(mission.robot.lidar_model, "scan", with_nans)
     try:
         assert mission.run() == "reached 1 scanning positions"
     finally:
