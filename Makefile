@@ -19,7 +19,7 @@ comma := ,
 ROS_EXTRA := $(if $(ROS_DISTRO),,$(comma)ros)
 NAV2_BUILD := build/nav2_msgs
 
-.PHONY: install apt venv ros test ctest pytest demo bench clean
+.PHONY: install apt venv ros test ctest pytest demo bench clean deb deb-check
 
 install: apt venv
 	CMAKE_BUILD_PARALLEL_LEVEL=$(JOBS) $(PIP) install --no-build-isolation -q '.[test,study$(ROS_EXTRA)]'
@@ -71,3 +71,41 @@ bench: install
 
 clean:
 	rm -rf build $(VENV) demo
+
+# The Debian package (debian/, packaging/): dpkg-buildpackage in a copy of the tree (tracked and
+# new files, not build/ or .venv), so the .deb lands in build/deb/ and the checkout stays as
+# it was. Needs the network to PyPI for the wheels that go into /opt/venvs/ess.
+DEB_VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' pyproject.toml)
+DEB_DIR := build/deb
+DEB := $(DEB_DIR)/ess_$(DEB_VERSION)_amd64.deb
+DEB_SRC := $(DEB_DIR)/src/ess-$(DEB_VERSION)
+
+deb:
+	@changelog=$$(dpkg-parsechangelog -S Version 2>/dev/null || sed -n '1s/.*(\(.*\)).*/\1/p' debian/changelog); \
+	if [ "$$changelog" != "$(DEB_VERSION)" ]; then \
+		echo "debian/changelog says $$changelog, pyproject.toml $(DEB_VERSION): add a changelog entry (dch -v $(DEB_VERSION))"; \
+		exit 1; fi
+	@command -v dpkg-checkbuilddeps >/dev/null || \
+		{ apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq dpkg-dev >/dev/null; }
+	@if ! dpkg-checkbuilddeps 2>/dev/null; then \
+		echo "apt-get build-dep ./ (debian/control's Build-Depends)"; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get build-dep -y -qq ./ >/dev/null; fi
+	rm -rf $(DEB_DIR)/src && mkdir -p $(DEB_SRC)
+	if git rev-parse --is-inside-work-tree >/dev/null 2>&1; then \
+		git ls-files -z -co --exclude-standard | tar --null -T - --ignore-failed-read -cf - | tar -xf - -C $(DEB_SRC); \
+	else \
+		tar --exclude=./build --exclude=./.venv --exclude=./demo --exclude='__pycache__' \
+			--exclude='./python/ess/_core*.so' -cf - . | tar -xf - -C $(DEB_SRC); fi
+	cd $(DEB_SRC) && dpkg-buildpackage -us -uc -b -j$(JOBS)
+	mv $(DEB_DIR)/src/ess_$(DEB_VERSION)_amd64.deb $(DEB_DIR)/src/ess_$(DEB_VERSION)_amd64.buildinfo \
+		$(DEB_DIR)/src/ess_$(DEB_VERSION)_amd64.changes $(DEB_DIR)/
+	rm -rf $(DEB_DIR)/src
+	@echo "$(DEB): $$(du -h $(DEB) | cut -f1), installed $$(dpkg-deb -f $(DEB) Installed-Size) kB"
+	@echo "Depends: $$(dpkg-deb -f $(DEB) Depends)"
+
+# apt install of the .deb into a throw-away Debian 12 root (debootstrap, cached in
+# build/deb-root/), the commands, a launcher mission over ROS 2 against `ess sim-robot`,
+# then apt purge: PASS/FAIL per step. Takes minutes and the network (Debian's mirror).
+deb-check:
+	@[ -f $(DEB) ] || $(MAKE) --no-print-directory deb
+	bash packaging/deb-check.sh $(DEB) build/deb-root
