@@ -48,7 +48,7 @@ done
 MIRROR=$(sed -n 's/^URIs: *\([^ ]*\/debian\)\/\?$/\1/p' /etc/apt/sources.list.d/*.sources 2>/dev/null | head -1)
 [ -n "$MIRROR" ] || MIRROR=$(awk '$1 == "deb" && $3 ~ /^bookworm$/ {print $2; exit}' /etc/apt/sources.list 2>/dev/null)
 MIRROR=${MIRROR:-http://deb.debian.org/debian}
-if [ ! -f "$BASE/.ess-base-done" ]; then
+if [ ! -f "$BASE/.ess-base-done" ] || [ ! -x "$BASE/bin/systemctl" ]; then
     log "debootstrap --variant=minbase $SUITE from $MIRROR into $BASE (once)"
     no_mounts_under "$BASE" || { echo "deb-check: something is mounted under $BASE"; exit 2; }
     rm -rf --one-file-system "$BASE"
@@ -60,6 +60,10 @@ if [ ! -f "$BASE/.ess-base-done" ]; then
         [ -f "$f" ] && grep -q debian "$f" && cp "$f" "$BASE$f"
     done
     chroot "$BASE" apt-get update -qq || { echo "deb-check: apt-get update in $BASE failed"; exit 2; }
+    # A robot's Debian runs systemd: the unit is checked by it, not only read.
+    chroot "$BASE" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+        systemd >>"$TOP.debootstrap.log" 2>&1 || { echo "deb-check: systemd into $BASE failed"; exit 2; }
+    chroot "$BASE" apt-get clean
     touch "$BASE/.ess-base-done"
 fi
 [ "$1" = --base-only ] && exit 0
@@ -77,10 +81,11 @@ mkdir -p "$RUN/dev/shm" && mount_in_root tmpfs /dev/shm
 
 snapshot() {  # every path of the root but the package manager's own books and scratch space
     (cd "$RUN" && find . -xdev \( -path ./proc -o -path ./dev -o -path ./tmp -o -path ./run \
-        -o -path ./var/cache -o -path ./var/lib/apt -o -path ./var/lib/dpkg -o -path ./var/log \) \
-        -prune -o -print | sort)
+        -o -path ./var/cache/apt -o -path ./var/cache/debconf -o -path ./var/cache/ldconfig \
+        -o -path ./var/lib/apt -o -path ./var/lib/dpkg -o -path ./var/log/apt \
+        -o -path ./var/log/dpkg.log -o -path ./var/log/alternatives.log \) -prune -o -print | sort)
 }
-snapshot >"$TOP/before.txt"
+snapshot >"$TOP/s0-clean.txt"
 
 # --- install --------------------------------------------------------------------------------
 log "apt-get install ./$(basename "$DEB")"
@@ -92,19 +97,24 @@ fi
 check "apt-get install ./$(basename "$DEB") on a clean Debian 12" \
     in_root dpkg-query -W -f='${Status}\n' ess
 cp "$RUN"/var/cache/apt/archives/*.deb "$ARCHIVES/" 2>/dev/null
-grep -E "^(Need to get|After this operation)" "$TOP/install.log"
+grep -E "newly installed|^(Need to get|After this operation)" "$TOP/install.log"
 echo "Depends: $(dpkg-deb -f "$DEB" Depends)"
 touch "$RUN/tmp/installed.stamp"
+snapshot >"$TOP/s1-installed.txt"
+in_root dpkg-query -L ess | sed 's|^|.|' | sort >"$TOP/ess-files.txt"
+# Who runs ess by hand has a home of their own (matplotlib keeps its font cache there).
+mkdir -p "$RUN/tmp/ess-check/home"
+by_hand() { in_root env HOME=/tmp/ess-check/home "$@"; }
 
 # --- the commands -------------------------------------------------------------------------
 log "ess --version, --help, robot --help"
-version=$(in_root ess --version 2>&1)
+version=$(by_hand ess --version 2>&1)
 echo "$version"
 check "ess --version names OctoMap and PCL" grep -q "OctoMap 1\..*PCL 1\." <<<"$version"
-check "ess --help" in_root sh -c 'ess --help >/dev/null'
-check "ess robot --help" in_root sh -c 'ess robot --help | grep -q -- --prior'
+check "ess --help" by_hand sh -c 'ess --help >/dev/null'
+check "ess robot --help" by_hand sh -c 'ess robot --help | grep -q -- --prior'
 check "ess-robot-launch is on PATH" in_root sh -c 'command -v ess-robot-launch'
-check "import rclpy, nav2_msgs.action in /opt/venvs/ess" in_root /opt/venvs/ess/bin/python -c '
+check "import rclpy, nav2_msgs.action in /opt/venvs/ess" by_hand /opt/venvs/ess/bin/python -c '
 import rclpy, nav2_msgs.action, nav2_msgs.srv
 from nav2_msgs.action import NavigateToPose
 goal = NavigateToPose.Goal()
@@ -137,10 +147,12 @@ ros: {lidar_reliability: reliable, lidar_depth: 100, cloud_min_travel_m: 0.0,
       cloud_min_turn_deg: 0.0, pose_type: odometry, pose_topic: /sim/odom}
 EOF
 log "ess world build, ess simulate"
-check "ess world build (small hall)" in_root ess world build /tmp/ess-check/hall.csv \
-    -o /tmp/ess-check/world --density 50
-check "ess simulate (3 PK + 2 NBS scans)" in_root ess simulate /tmp/ess-check/world \
-    --config /tmp/ess-check/config.yaml -o /tmp/ess-check/sim
+check "ess world build (small hall)" by_hand sh -c 'ess world build /tmp/ess-check/hall.csv \
+    -o /tmp/ess-check/world --density 50 >/tmp/ess-check/world.log 2>&1'
+grep -E "objects of|model.bt" "$W/world.log"
+check "ess simulate (3 PK + 2 NBS scans)" by_hand sh -c 'ess simulate /tmp/ess-check/world \
+    --config /tmp/ess-check/config.yaml -o /tmp/ess-check/sim >/tmp/ess-check/sim.log 2>&1'
+grep "mission stopped" "$W/sim.log"
 check "ess simulate wrote its mission folder" test -s "$W/sim/journal.jsonl" -a -s "$W/sim/static.bt" \
     -a -s "$W/sim/tls.ply" -a -s "$W/sim/coverage.png"
 
@@ -154,7 +166,7 @@ sed -i -e 's|^ESS_PRIOR=.*|ESS_PRIOR=/tmp/ess-check/world|' \
     -e 's|^FASTDDS_BUILTIN_TRANSPORTS=.*|ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST|' \
     "$RUN/etc/ess/robot.env"
 grep -v '^#' "$RUN/etc/ess/robot.env" | grep .
-in_root env ROS_DOMAIN_ID=$DOMAIN ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
+by_hand env ROS_DOMAIN_ID=$DOMAIN ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
     ROS_LOG_DIR=/tmp/ess-check/sim-ros-log ess sim-robot /tmp/ess-check/world \
     --config /etc/ess/config.yaml --speed 30 --until-stop --duration 600 \
     >"$TOP/sim-robot.log" 2>&1 &
@@ -181,12 +193,11 @@ log "ess-robot.service"
 unit=$RUN/lib/systemd/system/ess-robot.service
 check "ess-robot.service installed" test -f "$unit"
 check "ess-robot.service runs the launcher" grep -q '^ExecStart=/usr/bin/ess-robot-launch$' "$unit"
-check "ess-robot.service is not enabled" test -z "$(find "$RUN/etc/systemd" -name 'ess-robot*' 2>/dev/null)"
-if command -v systemd-analyze >/dev/null; then
-    out=$(systemd-analyze verify --root="$RUN" /lib/systemd/system/ess-robot.service 2>&1)
-    check "systemd-analyze verify ess-robot.service" test -z "$(grep -i ess-robot <<<"$out")"
-    [ -n "$out" ] && echo "$out" | head -n 5
-fi
+enabled=$(in_root systemctl is-enabled ess-robot.service 2>&1)
+check "ess-robot.service is not enabled (systemctl is-enabled: $enabled)" test "$enabled" = disabled
+out=$(in_root systemd-analyze verify ess-robot.service 2>&1)
+check "systemd-analyze verify ess-robot.service" test -z "$out"
+[ -n "$out" ] && echo "$out" | head -n 5
 
 # Nothing may have been written into the venv at run time (byte code is compiled at build).
 written=$(find "$RUN/opt/venvs/ess" -newer "$RUN/tmp/installed.stamp" 2>/dev/null | head -n 5)
@@ -194,25 +205,30 @@ check "nothing written under /opt/venvs/ess at run time" test -z "$written"
 [ -n "$written" ] && echo "$written"
 
 # --- purge ----------------------------------------------------------------------------------
-log "apt-get purge ess, autoremove"
+log "apt-get purge ess"
 in_root apt-get purge -y -q ess >"$TOP/purge.log" 2>&1
 purge_status=$?
-grep -i "ess:" "$TOP/purge.log"
-in_root apt-get autoremove --purge -y -q >>"$TOP/purge.log" 2>&1
+grep "^ess:" "$TOP/purge.log"
 check "apt-get purge -y ess" test $purge_status = 0
 check "dpkg knows no ess" test -z "$(in_root dpkg-query -W -f='${db:Status-Abbrev}' ess 2>/dev/null)"
 for p in /opt/venvs/ess /opt/venvs /etc/ess /usr/bin/ess /usr/bin/ess-robot-launch \
-         /lib/systemd/system/ess-robot.service /var/log/ess /usr/share/doc/ess; do
+         /lib/systemd/system/ess-robot.service /var/log/ess /var/cache/ess /usr/share/doc/ess; do
     check "gone: $p" test ! -e "$RUN$p" -a ! -L "$RUN$p"
 done
 # The mission folders are the robot's data: purge keeps them (and says so), nothing else.
 check "kept: the mission folder (the robot's data), alone in /var/lib/ess" \
     test "$(cd "$RUN" && find ./var/lib/ess -mindepth 1 -maxdepth 2)" = "./var/lib/ess/missions
 .$mission"
-snapshot | grep -v -e '^\./var/lib/ess\(/missions\)\?$' -e "^\.$mission" >"$TOP/after.txt"
-left=$(comm -13 "$TOP/before.txt" "$TOP/after.txt")
-check "nothing else left in the root after purge and autoremove" test -z "$left"
+snapshot | grep -v -e '^\./var/lib/ess\(/missions\)\?$' -e "^\.$mission" >"$TOP/s2-purged.txt"
+# Left: a file of the package (not a folder that was there before it), a file written after
+# the installation, or one its maintainer scripts wrote that names ess.
+left=$( (comm -23 "$TOP/ess-files.txt" "$TOP/s0-clean.txt" | comm -12 - "$TOP/s2-purged.txt"
+         comm -13 "$TOP/s1-installed.txt" "$TOP/s2-purged.txt"
+         comm -13 "$TOP/s0-clean.txt" "$TOP/s2-purged.txt" | grep -E '(^|/)ess([-_.]|$)') | sort -u)
+check "nothing else of ess left (package files, files written since, ess-named files)" test -z "$left"
 [ -n "$left" ] && echo "$left" | head -n 20
+in_root apt-get autoremove --purge -y -q >>"$TOP/purge.log" 2>&1
+check "apt-get autoremove --purge of its dependencies" test $? = 0
 
 cleanup
 echo
