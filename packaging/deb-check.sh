@@ -149,10 +149,10 @@ EOF
 log "ess world build, ess simulate"
 check "ess world build (small hall)" by_hand sh -c 'ess world build /tmp/ess-check/hall.csv \
     -o /tmp/ess-check/world --density 50 >/tmp/ess-check/world.log 2>&1'
-grep -E "objects of|model.bt" "$W/world.log"
+tr '\r' '\n' <"$W/world.log" | grep -E "objects of|model.bt:"
 check "ess simulate (3 PK + 2 NBS scans)" by_hand sh -c 'ess simulate /tmp/ess-check/world \
     --config /tmp/ess-check/config.yaml -o /tmp/ess-check/sim >/tmp/ess-check/sim.log 2>&1'
-grep "mission stopped" "$W/sim.log"
+tr '\r' '\n' <"$W/sim.log" | grep "mission stopped"
 check "ess simulate wrote its mission folder" test -s "$W/sim/journal.jsonl" -a -s "$W/sim/static.bt" \
     -a -s "$W/sim/tls.ply" -a -s "$W/sim/coverage.png"
 
@@ -173,7 +173,7 @@ by_hand env ROS_DOMAIN_ID=$DOMAIN ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
 BG+=($!)
 in_root timeout 600 ess-robot-launch >"$TOP/launch.log" 2>&1
 status=$?
-cat "$TOP/launch.log" | grep -v -e '^ *$' | tail -n 8
+tr '\r' '\n' <"$TOP/launch.log" | grep -e '^ess-robot-launch:' -e '^mission' -e rror
 check "ess-robot-launch ran a whole mission (exit 0)" test $status = 0
 mission=$(sed -n 's/^ess-robot-launch: mission folder \([^ ]*\) .*/\1/p' "$TOP/launch.log")
 check "the mission folder is under /var/lib/ess/missions" test -n "$mission" -a -d "$RUN$mission"
