@@ -19,7 +19,7 @@ comma := ,
 ROS_EXTRA := $(if $(ROS_DISTRO),,$(comma)ros)
 NAV2_BUILD := build/nav2_msgs
 
-.PHONY: install apt venv ros test ctest pytest demo bench clean deb deb-check
+.PHONY: install apt venv ros test ctest pytest demo bench clean
 
 install: apt venv
 	CMAKE_BUILD_PARALLEL_LEVEL=$(JOBS) $(PIP) install --no-build-isolation -q '.[test,study$(ROS_EXTRA)]'
@@ -79,6 +79,8 @@ DEB_VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' pyproject.toml)
 DEB_DIR := build/deb
 DEB := $(DEB_DIR)/ess_$(DEB_VERSION)_amd64.deb
 DEB_SRC := $(DEB_DIR)/src/ess-$(DEB_VERSION)
+
+.PHONY: deb deb-check
 
 deb:
 	@changelog=$$(dpkg-parsechangelog -S Version 2>/dev/null || sed -n '1s/.*(\(.*\)).*/\1/p' debian/changelog); \

@@ -171,9 +171,14 @@ by_hand env ROS_DOMAIN_ID=$DOMAIN ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
     --config /etc/ess/config.yaml --speed 30 --until-stop --duration 600 \
     >"$TOP/sim-robot.log" 2>&1 &
 BG+=($!)
-in_root timeout 600 ess-robot-launch >"$TOP/launch.log" 2>&1
+# As systemd starts the unit: its ExecStart in its WorkingDirectory, no HOME, no LANG.
+unit=$RUN/lib/systemd/system/ess-robot.service
+exec_start=$(sed -n 's/^ExecStart=//p' "$unit")
+workdir=$(sed -n 's/^WorkingDirectory=//p' "$unit")
+chroot "$RUN" /usr/bin/env -i PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
+    sh -c 'cd "$1" && exec timeout 600 $2' sh "$workdir" "$exec_start" >"$TOP/launch.log" 2>&1
 status=$?
-tr '\r' '\n' <"$TOP/launch.log" | grep -e '^ess-robot-launch:' -e '^mission' -e rror
+tr '\r' '\n' <"$TOP/launch.log" | grep -e '^ess-robot-launch:' -e '^mission stopped' -e rror
 check "ess-robot-launch ran a whole mission (exit 0)" test $status = 0
 mission=$(sed -n 's/^ess-robot-launch: mission folder \([^ ]*\) .*/\1/p' "$TOP/launch.log")
 check "the mission folder is under /var/lib/ess/missions" test -n "$mission" -a -d "$RUN$mission"
@@ -188,9 +193,12 @@ wait "${BG[@]}" 2>/dev/null
 BG=()
 tail -n 1 "$TOP/sim-robot.log"
 
+printf 'ESS_PRIOR=/nonexistent\n' >"$W/bad.env"
+out=$(in_root env ESS_ROBOT_ENV=/tmp/ess-check/bad.env ess-robot-launch 2>&1)
+check "ess-robot-launch with a missing twin: exit 2, one line ($out)" test $? = 2 -a -n "$out"
+
 # --- the systemd unit ---------------------------------------------------------------------
 log "ess-robot.service"
-unit=$RUN/lib/systemd/system/ess-robot.service
 check "ess-robot.service installed" test -f "$unit"
 check "ess-robot.service runs the launcher" grep -q '^ExecStart=/usr/bin/ess-robot-launch$' "$unit"
 enabled=$(in_root systemctl is-enabled ess-robot.service 2>&1)
