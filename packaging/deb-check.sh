@@ -1,6 +1,6 @@
 #!/bin/bash
-# deb-check.sh DEB|--base-only ROOT: installs DEB with apt into a throw-away minimal Debian 12 (a copy of
-# a debootstrap kept in ROOT/base), checks the commands, a simulated mission, a mission of the
+# deb-check.sh DEB|--base-only ROOT: installs DEB with apt into a throw-away minimal Debian 12
+# (a copy of a debootstrap kept in ROOT/base), checks the commands, a simulated mission, a mission of the
 # launcher over ROS 2 against `ess sim-robot`, then `apt purge` and that nothing of ess is
 # left. Prints PASS/FAIL per check; exit status 1 if any failed. Run as root (make deb-check).
 set -uo pipefail
@@ -52,17 +52,22 @@ if [ ! -f "$BASE/.ess-base-done" ] || [ ! -x "$BASE/bin/systemctl" ]; then
     log "debootstrap --variant=minbase $SUITE from $MIRROR into $BASE (once)"
     no_mounts_under "$BASE" || { echo "deb-check: something is mounted under $BASE"; exit 2; }
     rm -rf --one-file-system "$BASE"
-    debootstrap --variant=minbase $SUITE "$BASE" "$MIRROR" >"$TOP.debootstrap.log" 2>&1 \
-        || { echo "deb-check: debootstrap failed, see $TOP.debootstrap.log"; exit 2; }
-    # The same suites and mirrors as this machine (updates and security included).
+    mkdir -p "$TOP"
+    debootstrap --variant=minbase $SUITE "$BASE" "$MIRROR" >"$TOP/debootstrap.log" 2>&1 \
+        || { echo "deb-check: debootstrap failed, see $TOP/debootstrap.log"; exit 2; }
+    # The same suites and mirrors as this machine (updates and security included) if it runs
+    # bookworm, else bookworm and its updates from the mirror.
     rm -f "$BASE/etc/apt/sources.list"
     for f in /etc/apt/sources.list /etc/apt/sources.list.d/*.sources; do
-        [ -f "$f" ] && grep -q debian "$f" && cp "$f" "$BASE$f"
+        [ -f "$f" ] && grep -q "bookworm" "$f" && cp "$f" "$BASE$f"
     done
+    ls "$BASE"/etc/apt/sources.list "$BASE"/etc/apt/sources.list.d/*.sources >/dev/null 2>&1 ||
+        printf 'deb %s %s main\ndeb %s %s-updates main\n' "$MIRROR" $SUITE "$MIRROR" $SUITE \
+            >"$BASE/etc/apt/sources.list"
     chroot "$BASE" apt-get update -qq || { echo "deb-check: apt-get update in $BASE failed"; exit 2; }
     # A robot's Debian runs systemd: the unit is checked by it, not only read.
     chroot "$BASE" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
-        systemd >>"$TOP.debootstrap.log" 2>&1 || { echo "deb-check: systemd into $BASE failed"; exit 2; }
+        systemd >>"$TOP/debootstrap.log" 2>&1 || { echo "deb-check: systemd into $BASE failed"; exit 2; }
     chroot "$BASE" apt-get clean
     touch "$BASE/.ess-base-done"
 fi
@@ -94,8 +99,9 @@ DEB_IN=/tmp/$(basename "$DEB")
 if ! in_root apt-get install -y -q "$DEB_IN" >"$TOP/install.log" 2>&1; then
     in_root apt-get update -qq && in_root apt-get install -y -q "$DEB_IN" >"$TOP/install.log" 2>&1
 fi
-check "apt-get install ./$(basename "$DEB") on a clean Debian 12" \
-    in_root dpkg-query -W -f='${Status}\n' ess
+status=$(in_root dpkg-query -W -f='${Status}' ess 2>&1)
+check "apt-get install ./$(basename "$DEB") on a clean Debian 12 ($status)" \
+    test "$status" = "install ok installed"
 cp "$RUN"/var/cache/apt/archives/*.deb "$ARCHIVES/" 2>/dev/null
 grep -E "newly installed|^(Need to get|After this operation)" "$TOP/install.log"
 echo "Depends: $(dpkg-deb -f "$DEB" Depends)"
