@@ -43,3 +43,12 @@ def small_world(tmp_path_factory):
     (folder / "hall.csv").write_text(SMALL_HALL)
     build_world(folder / "hall.csv", folder / "world", density=50, progress=False)
     return folder / "world"
+
+
+@pytest.fixture
+def no_mission_figures(monkeypatch):
+    """The mission's PNGs take a third of a small mission's time; tested elsewhere."""
+    import ess.sim.mission
+
+    monkeypatch.setattr(ess.sim.mission, "plot_mission", lambda *a, **k: None)
+    monkeypatch.setattr(ess.sim.mission, "plot_coverage", lambda *a, **k: None)

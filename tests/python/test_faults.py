@@ -31,13 +31,7 @@ def truth(small_world):
     return GroundTruth.load(small_world)
 
 
-@pytest.fixture(autouse=True)
-def no_figures(monkeypatch):
-    """The mission's PNGs take a third of a small mission's time; tested elsewhere."""
-    import ess.sim.mission
-
-    monkeypatch.setattr(ess.sim.mission, "plot_mission", lambda *a, **k: None)
-    monkeypatch.setattr(ess.sim.mission, "plot_coverage", lambda *a, **k: None)
+pytestmark = pytest.mark.usefixtures("no_mission_figures")
 
 
 class Run:

@@ -125,18 +125,13 @@ class SimMission:
         scans = self.controller.scans
         if scans == self._saved:
             return
-        csv = self.out / "coverage.csv"
-        self._saved, self._coverage_bytes = scans, csv.stat().st_size if csv.is_file() else 0
-        checkpoint.save(self.out, {"kind": "robot", "world": str(Path(self.truth.folder).resolve()),
-                                   "scans": scans, "t": self.robot.now()},
-                        self, {"truth": self.truth})
+        self._saved = scans
+        save_checkpoint(self, "robot", scans, self.robot.now())
 
     @classmethod
     def resume(cls, out_dir: Path, truth: GroundTruth, progress: bool = True) -> SimMission:
         """The mission of out_dir's checkpoint, its files cut back to it."""
-        mission = checkpoint.load(out_dir, {"truth": truth})
-        mission.out, mission.progress = Path(out_dir), progress
-        cut_file(mission.out / "coverage.csv", mission._coverage_bytes)
+        mission = load_checkpoint(out_dir, truth, progress)
         mission.journal.write("resume", scans=mission.controller.scans, t=mission.robot.now())
         return mission
 
@@ -222,7 +217,21 @@ def run_to_end(mission) -> str:
         mission.finish(ended)
 
 
-def cut_file(path: Path, length: int) -> None:
-    """Cuts an appended file back to its length at the checkpoint."""
-    if path.is_file():
-        os.truncate(path, min(length, path.stat().st_size))
+def save_checkpoint(mission, kind: str, scans: int, t: float) -> None:
+    """The checkpoint of a simulated mission (SimMission, PointMission): coverage.csv's
+    length, then the whole mission object; the world is named by its folder."""
+    csv = mission.out / "coverage.csv"
+    mission._coverage_bytes = csv.stat().st_size if csv.is_file() else 0
+    world = str(Path(mission.truth.folder).resolve())
+    checkpoint.save(mission.out, {"kind": kind, "world": world, "scans": scans, "t": t},
+                    mission, {"truth": mission.truth})
+
+
+def load_checkpoint(out_dir: Path, truth: GroundTruth, progress: bool):
+    """The simulated mission of out_dir's checkpoint, its files cut back to it."""
+    mission = checkpoint.load(out_dir, {"truth": truth})
+    mission.out, mission.progress = Path(out_dir), progress
+    csv = mission.out / "coverage.csv"
+    if csv.is_file():
+        os.truncate(csv, min(mission._coverage_bytes, csv.stat().st_size))
+    return mission

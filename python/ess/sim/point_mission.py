@@ -50,7 +50,7 @@ from ess.pointcloud import downsample
 from ess.sim.clouds import PlyWriter
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.lidar import LidarModel
-from ess.sim.mission import coverage_row, cut_file, run_to_end
+from ess.sim.mission import coverage_row, load_checkpoint, run_to_end, save_checkpoint
 from ess.sim.mission_plot import plot_mission
 from ess.sim.tls import TlsModel
 
@@ -177,18 +177,12 @@ class PointMission:
     # --- checkpoints (ess.checkpoint) ------------------------------------------------------
     def _checkpoint(self) -> None:
         """After every scan and its coverage row, before the next decision."""
-        csv = self.out / "coverage.csv"
-        self._coverage_bytes = csv.stat().st_size if csv.is_file() else 0
-        checkpoint.save(self.out, {"kind": "point", "world": str(Path(self.truth.folder).resolve()),
-                                   "scans": self.scans, "t": self.t},
-                        self, {"truth": self.truth})
+        save_checkpoint(self, "point", self.scans, self.t)
 
     @classmethod
     def resume(cls, out_dir: Path, truth: GroundTruth, progress: bool = True) -> PointMission:
         """The mission of out_dir's checkpoint, its files cut back to it."""
-        mission = checkpoint.load(out_dir, {"truth": truth})
-        mission.out, mission.progress = Path(out_dir), progress
-        cut_file(mission.out / "coverage.csv", mission._coverage_bytes)
+        mission = load_checkpoint(out_dir, truth, progress)
         mission.journal.write("resume", scans=mission.scans, t=mission.t)
         return mission
 
