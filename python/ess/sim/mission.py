@@ -222,7 +222,8 @@ def save_checkpoint(mission, kind: str, scans: int, t: float) -> None:
     length, then the whole mission object; the world is named by its folder."""
     csv = mission.out / "coverage.csv"
     mission._coverage_bytes = csv.stat().st_size if csv.is_file() else 0
-    world = str(Path(mission.truth.folder).resolve())
+    folder = mission.truth.folder  # None: a world made in memory (tests), not resumable
+    world = None if folder is None else str(Path(folder).resolve())
     checkpoint.save(mission.out, {"kind": kind, "world": world, "scans": scans, "t": t},
                     mission, {"truth": mission.truth})
 

@@ -63,6 +63,9 @@ def resume(mission_dir: Path, progress: bool = True) -> str:
     if header.get("kind") not in kinds:
         raise InputError(f"checkpoint of a '{header.get('kind')}' mission, which "
                          "`ess simulate --resume` does not go on with", path=mission_dir)
+    if header.get("world") is None:
+        raise InputError("the mission ran in a world made in memory: it cannot be resumed",
+                         path=mission_dir)
     world = GroundTruth.load(header["world"])
     mission = kinds[header["kind"]].resume(mission_dir, world, progress)
     return run_to_end(mission)
