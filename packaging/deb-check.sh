@@ -202,6 +202,9 @@ tail -n 1 "$TOP/sim-robot.log"
 printf 'ESS_PRIOR=/nonexistent\n' >"$W/bad.env"
 out=$(in_root env ESS_ROBOT_ENV=/tmp/ess-check/bad.env ess-robot-launch 2>&1)
 check "ess-robot-launch with a missing twin: exit 2, one line ($out)" test $? = 2 -a -n "$out"
+out=$(in_root ess-robot-launch --resume 2>&1)  # the mission above ended: no checkpoint left
+check "ess-robot-launch --resume with nothing to resume: exit 2, one line ($out)" \
+    test $? = 2 -a "$(echo "$out" | wc -l)" = 1
 
 # --- the systemd unit ---------------------------------------------------------------------
 log "ess-robot.service"
