@@ -24,7 +24,6 @@ from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 from hypothesis.configuration import set_hypothesis_home_dir
 
-ROOT = Path(__file__).resolve().parents[2]
 # No example database (database=None below), and hypothesis' caches outside the checkout.
 set_hypothesis_home_dir(Path(tempfile.gettempdir()) / "ess-hypothesis")
 
@@ -206,9 +205,8 @@ def check_input_error(err: BaseException, *names) -> None:
 
 def run_cli(*argv, cwd=None, timeout: float = 120) -> subprocess.CompletedProcess:
     """`python -m ess.cli ARGV` in a fresh interpreter (a crash of the core is its exit code)."""
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "python"))
     return subprocess.run([sys.executable, "-m", "ess.cli", *map(str, argv)], capture_output=True,
-                          text=True, timeout=timeout, cwd=cwd, env=env)
+                          text=True, timeout=timeout, cwd=cwd)
 
 
 def run_main(capsys, *argv) -> subprocess.CompletedProcess:
