@@ -44,15 +44,24 @@ def events(folder: Path) -> list[dict]:
             for e in read_journal(path) if e["event"] != "resume"]
 
 
-def run_until(proc: subprocess.Popen, folder: Path, n_events: int, sig=signal.SIGKILL) -> None:
-    """Kills proc once the journal holds more than n_events and a checkpoint exists."""
+def resumed_by(folder: Path, pid: int) -> bool:
+    return any(e["event"] == "resume" and e["pid"] == pid
+               for e in read_journal(folder / "journal.jsonl"))
+
+
+def run_until(proc: subprocess.Popen, folder: Path, n_events: int, sig=signal.SIGKILL,
+              resumed: bool = False) -> None:
+    """Kills proc once the journal holds more than n_events and a checkpoint exists (for a
+    resumed run: once it has cut the journal back, i.e. written its resume line)."""
     deadline = time.monotonic() + 300
-    while len(events(folder)) <= n_events or not (folder / CHECKPOINT).is_file():
+    while (len(events(folder)) <= n_events or not (folder / CHECKPOINT).is_file()
+           or (resumed and not resumed_by(folder, proc.pid))):
         assert proc.poll() is None, f"ended before event {n_events}: {proc.stderr.read()}"
         assert time.monotonic() < deadline, "no progress"
         time.sleep(0.005)
     proc.send_signal(sig)
-    proc.wait(60)
+    code = proc.wait(60)
+    assert code in (-signal.SIGKILL, 130), f"exit {code} at event {n_events}: {proc.stderr.read()}"
 
 
 def kill_points(reference: list[dict]) -> list[int]:
@@ -90,7 +99,8 @@ def test_killed_everywhere_resumes_to_the_same_mission(small_world, setup):
                "--seed", "1")
     for k, i in enumerate(points):
         # One stop by Ctrl-C: the mission closes its files, and must still go on.
-        run_until(proc, out, i, signal.SIGINT if k == len(points) // 2 else signal.SIGKILL)
+        run_until(proc, out, i, signal.SIGINT if k == len(points) // 2 else signal.SIGKILL,
+                  resumed=k > 0)
         seen = events(out)
         assert seen == reference[:len(seen)], f"journal differs after kill {k}"
         proc = ess("simulate", "--resume", out)
@@ -115,8 +125,8 @@ def test_point_mission_resumes(small_world, tmp_path):
     reference = events(ref)
     scans = [i for i, e in enumerate(reference) if e["event"] == "scan"]
     proc = ess("simulate", small_world, "-o", out, *args)
-    for i in (scans[1], scans[3]):
-        run_until(proc, out, i)
+    for k, i in enumerate((scans[1], scans[3])):
+        run_until(proc, out, i, resumed=k > 0)
         proc = ess("simulate", "--resume", out)
     assert proc.wait(600) == 0, proc.stderr.read()
     assert events(out) == reference

@@ -12,6 +12,7 @@ There is no tls.ply: the TLS's data stay on the scanner (no link to it, as in th
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -189,7 +190,8 @@ class RobotMission:
         c = self.controller = state["controller"]
         c.robot = self._interfaces(first_cloud_seen=True)
         self._scans = c.scans
-        self.journal.write("resume", scans=c.scans, t=state["t"], state=c.state.value)
+        self.journal.write("resume", scans=c.scans, t=state["t"], state=c.state.value,
+                           pid=os.getpid())
         return self._loop(signals, progress, checkpoint_t=state["t"])
 
     def _interfaces(self, first_cloud_seen: bool = False) -> RobotInterfaces:

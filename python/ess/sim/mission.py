@@ -132,7 +132,8 @@ class SimMission:
     def resume(cls, out_dir: Path, truth: GroundTruth, progress: bool = True) -> SimMission:
         """The mission of out_dir's checkpoint, its files cut back to it."""
         mission = load_checkpoint(out_dir, truth, progress)
-        mission.journal.write("resume", scans=mission.controller.scans, t=mission.robot.now())
+        mission.journal.write("resume", scans=mission.controller.scans, t=mission.robot.now(),
+                              pid=os.getpid())
         return mission
 
     def _score(self) -> None:

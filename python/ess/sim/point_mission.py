@@ -183,7 +183,7 @@ class PointMission:
     def resume(cls, out_dir: Path, truth: GroundTruth, progress: bool = True) -> PointMission:
         """The mission of out_dir's checkpoint, its files cut back to it."""
         mission = load_checkpoint(out_dir, truth, progress)
-        mission.journal.write("resume", scans=mission.scans, t=mission.t)
+        mission.journal.write("resume", scans=mission.scans, t=mission.t, pid=os.getpid())
         return mission
 
     def _journal_parts(self) -> None:
