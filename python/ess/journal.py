@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -21,9 +22,27 @@ def _plain(value):
     return value
 
 
+# The kill tests' hook (tests/python/test_resume.py): ESS_KILL_AFTER_EVENT=N[:INT] makes the
+# process kill itself (SIGKILL, or SIGINT as Ctrl-C) right after the journal's N-th event
+# (0-based, `resume` lines not counted) is on disk: a kill at an exact phase of the mission.
+KILL_AFTER_EVENT = "ESS_KILL_AFTER_EVENT"
+
+
+def _kill_point() -> tuple[int, int] | None:
+    spec = os.environ.get(KILL_AFTER_EVENT)
+    if not spec:
+        return None
+    n, _, how = spec.partition(":")
+    return int(n), signal.SIGINT if how == "INT" else signal.SIGKILL
+
+
 class Journal:
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
+        self._kill = _kill_point()
+        if self._kill is not None:
+            self._events = sum(e["event"] != "resume" for e in read_journal(self.path)) \
+                if self.path.is_file() else 0
         self._file = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 - held open
 
     def write(self, event: str, **fields) -> dict:
@@ -31,6 +50,10 @@ class Journal:
         self._file.write(json.dumps(record) + "\n")
         self._file.flush()
         os.fsync(self._file.fileno())
+        if self._kill is not None and event != "resume":
+            self._events += 1
+            if self._events == self._kill[0] + 1:
+                os.kill(os.getpid(), self._kill[1])
         return record
 
     def sync(self) -> int:

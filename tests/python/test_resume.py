@@ -2,6 +2,7 @@
 a dozen points covering every phase, resumed each time with `--resume`, ends with the same
 scans, journal, clouds, models and scores as the run that was never interrupted."""
 
+import os
 import signal
 import subprocess
 import sys
@@ -12,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from ess.checkpoint import CHECKPOINT
-from ess.journal import Journal, read_journal
+from ess.journal import KILL_AFTER_EVENT, Journal, read_journal
 from ess.sim.clouds import PlyWriter
 from ess.world.reference import read_scans_ply
 
@@ -30,8 +31,13 @@ SAME_FILES = ["coverage.csv", "tls.ply", "lidar.ply", "static.bt", "dynamic.bt",
 WALL_CLOCK = {"compute_s"}  # the only journal field that is not simulated
 
 
-def ess(*argv) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "ess.cli", *map(str, argv)],
+def ess(*argv, kill_after: str | None = None) -> subprocess.Popen:
+    """`ess ARGV`; kill_after 'N' or 'N:INT': it kills itself right after journal event N."""
+    env = dict(os.environ)
+    env.pop(KILL_AFTER_EVENT, None)
+    if kill_after is not None:
+        env[KILL_AFTER_EVENT] = kill_after
+    return subprocess.Popen([sys.executable, "-m", "ess.cli", *map(str, argv)], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
@@ -44,24 +50,28 @@ def events(folder: Path) -> list[dict]:
             for e in read_journal(path) if e["event"] != "resume"]
 
 
+def killed(proc: subprocess.Popen, n_events: int) -> None:
+    """The run died of its kill (SIGKILL, or Ctrl-C: exit 130), not of anything else."""
+    code = proc.wait(600)
+    assert code in (-signal.SIGKILL, 130), f"exit {code} at event {n_events}: {proc.stderr.read()}"
+
+
 def resumed_by(folder: Path, pid: int) -> bool:
-    return any(e["event"] == "resume" and e["pid"] == pid
+    return any(e["event"] == "resume" and e.get("pid") == pid
                for e in read_journal(folder / "journal.jsonl"))
 
 
-def run_until(proc: subprocess.Popen, folder: Path, n_events: int, sig=signal.SIGKILL,
-              resumed: bool = False) -> None:
-    """Kills proc once the journal holds more than n_events and a checkpoint exists (for a
-    resumed run: once it has cut the journal back, i.e. written its resume line)."""
+def kill_mid_work(proc: subprocess.Popen, folder: Path, after_s: float) -> None:
+    """SIGKILL at a moment no event marks (in a ray cast, a model update, a checkpoint's
+    write), after_s once the resumed run has cut its files back."""
     deadline = time.monotonic() + 300
-    while (len(events(folder)) <= n_events or not (folder / CHECKPOINT).is_file()
-           or (resumed and not resumed_by(folder, proc.pid))):
-        assert proc.poll() is None, f"ended before event {n_events}: {proc.stderr.read()}"
+    while not resumed_by(folder, proc.pid):
+        assert proc.poll() is None, proc.stderr.read()
         assert time.monotonic() < deadline, "no progress"
-        time.sleep(0.005)
-    proc.send_signal(sig)
-    code = proc.wait(60)
-    assert code in (-signal.SIGKILL, 130), f"exit {code} at event {n_events}: {proc.stderr.read()}"
+        time.sleep(0.01)
+    time.sleep(after_s)
+    proc.send_signal(signal.SIGKILL)
+    killed(proc, -1)
 
 
 def kill_points(reference: list[dict]) -> list[int]:
@@ -95,15 +105,20 @@ def test_killed_everywhere_resumes_to_the_same_mission(small_world, setup):
     points = kill_points(reference)
     assert len(points) >= 10, Counter(e["event"] for e in reference)
     out = root / "killed"
-    proc = ess("simulate", small_world, "-o", out, "--config", root / "config.yaml",
-               "--seed", "1")
+    # Each run kills itself right after one event of the reference journal (one by Ctrl-C:
+    # the mission closes its files, and must still go on), and one resumed run is killed
+    # from outside in the middle of its work.
+    args = [small_world, "-o", out, "--config", root / "config.yaml", "--seed", "1"]
     for k, i in enumerate(points):
-        # One stop by Ctrl-C: the mission closes its files, and must still go on.
-        run_until(proc, out, i, signal.SIGINT if k == len(points) // 2 else signal.SIGKILL,
-                  resumed=k > 0)
+        if k == 1:
+            kill_mid_work(ess("simulate", "--resume", out), out, after_s=0.5)
+        how = f"{i}:INT" if k == len(points) // 2 else str(i)
+        proc = ess("simulate", *args, kill_after=how) if k == 0 else ess(
+            "simulate", "--resume", out, kill_after=how)
+        killed(proc, i)
         seen = events(out)
-        assert seen == reference[:len(seen)], f"journal differs after kill {k}"
-        proc = ess("simulate", "--resume", out)
+        assert len(seen) > i and seen == reference[:len(seen)], f"journal after kill {k}"
+    proc = ess("simulate", "--resume", out)
     assert proc.wait(600) == 0, proc.stderr.read()
 
     # A resume line is cut with the rest when the next kill comes before the next scan.
@@ -124,10 +139,11 @@ def test_point_mission_resumes(small_world, tmp_path):
     assert ess("simulate", small_world, "-o", ref, *args).wait(600) == 0
     reference = events(ref)
     scans = [i for i, e in enumerate(reference) if e["event"] == "scan"]
-    proc = ess("simulate", small_world, "-o", out, *args)
-    for k, i in enumerate((scans[1], scans[3])):
-        run_until(proc, out, i, resumed=k > 0)
-        proc = ess("simulate", "--resume", out)
+    proc = ess("simulate", small_world, "-o", out, *args, kill_after=str(scans[1]))
+    killed(proc, scans[1])
+    proc = ess("simulate", "--resume", out, kill_after=str(scans[3]))
+    killed(proc, scans[3])
+    proc = ess("simulate", "--resume", out)
     assert proc.wait(600) == 0, proc.stderr.read()
     assert events(out) == reference
     for name in ("coverage.csv", "tls.ply", "static.bt", "dynamic.bt"):
