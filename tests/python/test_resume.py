@@ -37,8 +37,11 @@ def ess(*argv, kill_after: str | None = None) -> subprocess.Popen:
     env.pop(KILL_AFTER_EVENT, None)
     if kill_after is not None:
         env[KILL_AFTER_EVENT] = kill_after
+    # Ctrl-C must reach it: a shell without job control starts background jobs (CI) with
+    # SIGINT ignored, and Python then keeps it ignored.
     return subprocess.Popen([sys.executable, "-m", "ess.cli", *map(str, argv)], env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def events(folder: Path) -> list[dict]:
