@@ -1,11 +1,16 @@
 """A whole mission on the sample hall at 0.1 m (15 PK + 25 NBS SPs): the next-SP decision
 time, one static-model update, the mission's wall time, peak memory and the final scores.
+Two rows: the hall with 100 reference points/m² (built once into build/bench), and with the
+thesis' 1 point/cm² (10,000/m², built once too: several minutes, 1.3 GB), whose targets are
+10 minutes and 4 GB. Each mission runs in a process of its own, so that its peak memory is
+its own.
 
     python benchmarks/bench_nbs.py [--json PATH] [--hall WORLD_DIR] [--baseline CHECKOUT]
+                                   [--thesis-hall WORLD_DIR | --no-thesis]
 
 --baseline CHECKOUT: an older checkout of ESS with its own `make install` done (e.g.
 `git worktree add ../ess-before REV && make -C ../ess-before install`); its bench_nbs.py runs
-the same mission on the same hall right after this one, and the ratios are printed.
+the same first-row mission on the same hall before this one, and the ratios are printed.
 """
 
 from __future__ import annotations
@@ -22,6 +27,10 @@ import time
 from pathlib import Path
 
 from common import DEFAULT_HALL, ROOT, ensure_sample_hall, write_json
+
+THESIS_DENSITY = 10_000.0  # reference points per m²: 1 per cm², the thesis' (§A)
+THESIS_HALL = ROOT / "build" / "bench" / "factory_hall_10k"
+THESIS_TARGETS = {"mission_wall_s": 600.0, "peak_rss_mb": 4096.0}
 
 FIGURES = ("decision_median_s", "static_update_median_s", "mission_wall_s", "wall_per_cloud_s",
            "peak_rss_mb")
@@ -82,6 +91,34 @@ def baseline(checkout: Path, hall: Path, pk_sps: int, sps: int) -> dict:
     return result
 
 
+def own_process(hall: Path, out: Path, pk_sps: int, sps: int) -> dict:
+    """mission() in a fresh process of this script (its peak memory is the mission's)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        result = Path(tmp) / "row.json"
+        subprocess.run([sys.executable, __file__, "--one", str(out), "--json", str(result),
+                        "--hall", str(hall), "--pk-sps", str(pk_sps), "--sps", str(sps)],
+                       check=True)
+        return json.loads(result.read_text())["factory_hall"]
+
+
+def ensure_thesis_hall(world_dir: Path) -> Path:
+    if not (world_dir / "model.bt").is_file():
+        from ess.world.build import build_world
+
+        print(f"building the sample hall at {THESIS_DENSITY:g} points/m² into {world_dir} "
+              "(once; several minutes) ...", file=sys.stderr)
+        build_world(ROOT / "config" / "worlds" / "factory_hall.csv", world_dir,
+                    density=THESIS_DENSITY)
+    return world_dir
+
+
+def summary(name: str, r: dict) -> str:
+    return (f"{name}: {r['scans']} scans ({r['stop_reason']}): decision median "
+            f"{r['decision_median_s']} s, static update median {r['static_update_median_s']} s, "
+            f"mission {r['mission_wall_s']:.0f} s ({r['clouds']} LiDAR clouds), "
+            f"peak {r['peak_rss_mb']:.0f} MB, TLS S = {r['S_tls']:.3f}, S_M = {r['SM_tls']:.3f}")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json")
@@ -89,19 +126,19 @@ def main() -> int:
     parser.add_argument("--pk-sps", type=int, default=15)
     parser.add_argument("--sps", type=int, default=40)
     parser.add_argument("--baseline", type=Path, metavar="CHECKOUT")
+    parser.add_argument("--thesis-hall", type=Path, default=THESIS_HALL)
+    parser.add_argument("--no-thesis", action="store_true", help="the first row only")
+    parser.add_argument("--one", type=Path, help=argparse.SUPPRESS)  # a row's own process
     args = parser.parse_args()
 
+    if args.one:
+        result = mission(Path(args.hall), args.one, args.pk_sps, args.sps)
+        write_json(Path(args.json), {"factory_hall": result})
+        return 0
     hall = ensure_sample_hall(Path(args.hall)).resolve()
-    # The baseline first: Linux keeps a process's peak RSS across exec, so a child started
-    # after this process's mission would report this process's peak as its own.
     old = baseline(args.baseline.resolve(), hall, args.pk_sps, args.sps) if args.baseline else None
-    result = mission(hall, ROOT / "build" / "bench" / "mission", args.pk_sps, args.sps)
-    print(f"{result['scans']} scans ({result['stop_reason']}): decision median "
-          f"{result['decision_median_s']} s, static update median "
-          f"{result['static_update_median_s']} s, mission {result['mission_wall_s']:.0f} s "
-          f"({result['clouds']} LiDAR clouds), "
-          f"peak {result['peak_rss_mb']:.0f} MB, TLS S = {result['S_tls']:.3f}, "
-          f"S_M = {result['SM_tls']:.3f}")
+    result = own_process(hall, ROOT / "build" / "bench" / "mission", args.pk_sps, args.sps)
+    print(summary("100 points/m²", result))
     report = {"factory_hall": result}
     if old is not None:
         ratios = {k: round(result[k] / old[k], 3) for k in FIGURES if old.get(k)}
@@ -113,6 +150,16 @@ def main() -> int:
             if k in old:
                 print(f"  {k}: {result[k]:.3f} now, {old[k]:.3f} before "
                       f"(difference {result[k] - old[k]:+.3f})")
+    if not args.no_thesis:
+        thesis_hall = ensure_thesis_hall(args.thesis_hall).resolve()
+        thesis = own_process(thesis_hall, ROOT / "build" / "bench" / "mission_10k", args.pk_sps,
+                             args.sps)
+        print(summary(f"{THESIS_DENSITY:,.0f} points/m²", thesis))
+        print("  against the targets: " + ", ".join(
+            f"{k} {thesis[k]:.0f} of {v:.0f} ({thesis[k] / v:.2f})"
+            for k, v in THESIS_TARGETS.items()))
+        report["thesis_density"] = {**thesis, "density": THESIS_DENSITY,
+                                    "targets": THESIS_TARGETS}
     write_json(Path(args.json) if args.json else None, report)
     return 0
 

@@ -27,8 +27,11 @@ octomap::point3d toPoint(const Eigen::Vector3d& v) {
 void define_dense_grid(py::module_& m) {
   py::class_<DenseGrid>(m, "_DenseGrid")
       .def_static("from_map", &DenseGrid::fromMap, py::arg("map"), py::arg("padding") = 1,
-                  py::call_guard<py::gil_scoped_release>())
-      .def("update", &DenseGrid::update, py::arg("map"), py::call_guard<py::gil_scoped_release>())
+                  py::arg("clearance") = true, py::call_guard<py::gil_scoped_release>(),
+                  "Snapshot over the map's known box grown by padding; clearance False: no "
+                  "clearance fields (states only, castRay voxel by voxel), half the time.")
+      .def("update", &DenseGrid::update, py::arg("map"), py::arg("clearance") = true,
+           py::call_guard<py::gil_scoped_release>())
       .def_property_readonly("resolution", &DenseGrid::resolution)
       .def_property_readonly("min_key", [](const DenseGrid& g) { return keyArray(g.minKey()); })
       .def_property_readonly("dims", &DenseGrid::dims)

@@ -20,6 +20,7 @@
 #include "ess/keys.hpp"
 #include "ess/occupancy_map.hpp"
 #include "ess/parallel.hpp"
+#include "ess/ray_walker.hpp"
 
 namespace ess {
 namespace {
@@ -31,37 +32,52 @@ using octomap::OcTreeNode;
 // are collected in vectors and sorted instead.
 constexpr uint64_t kMaxBoxVoxels = uint64_t(1) << 30;
 
-// The keys of a box of voxels as bit positions, z fastest (the order of packed keys).
+// The keys of a box of voxels as bit positions, z fastest (the order of packed keys). Each
+// (x, y) column of z is padded to whole 64-bit words, so a word never spans two columns and
+// reading the bits out needs one division per word, not two per key.
 struct KeyBox {
   OcTreeKey lo;
   uint64_t nx = 0, ny = 0, nz = 0;
+  uint64_t column_words = 0;  // words per (x, y) column
 
+  void setSize(uint64_t x, uint64_t y, uint64_t z) {
+    nx = x, ny = y, nz = z;
+    column_words = (nz + 63) / 64;
+  }
   uint64_t size() const { return nx * ny * nz; }
-  uint64_t words() const { return (size() + 63) / 64; }
-  uint64_t packedAt(uint64_t i) const {
-    const uint64_t z = i % nz, y = (i / nz) % ny, x = i / (nz * ny);
+  uint64_t words() const { return nx * ny * column_words; }
+  // Bit position of a key relative to lo; strides of a step along x, y, z.
+  uint64_t bit(uint64_t x, uint64_t y, uint64_t z) const {
+    return (x * ny + y) * column_words * 64 + z;
+  }
+  int64_t stride(int d) const {
+    return d == 0 ? int64_t(ny * column_words * 64) : d == 1 ? int64_t(column_words * 64) : 1;
+  }
+  // The packed key of bit b of word w (a set bit: its z lies in the box).
+  uint64_t packedAt(uint64_t w, unsigned b) const {
+    const uint64_t column = w / column_words, z = (w - column * column_words) * 64 + b;
+    const uint64_t x = column / ny, y = column - x * ny;
     return ((x + lo[0]) << 32) | ((y + lo[1]) << 16) | (z + lo[2]);
   }
 };
 
-// Per-thread collectors of the keys the rays cross (freeKey) and end in (occupiedKey).
+// Per-thread bitsets of the keys the rays cross (free) and end in (occupied).
 struct BitSink {
   const KeyBox* box;
   std::vector<uint64_t> free_bits, occupied_bits;
   bool stray = false;  // a key outside the box (never seen; then the cloud is redone by vector)
   explicit BitSink(const KeyBox& b) : box(&b), free_bits(b.words()), occupied_bits(b.words()) {}
-  void set(std::vector<uint64_t>& bits, const OcTreeKey& k) {
-    const uint64_t x = uint64_t(k[0] - box->lo[0]), y = uint64_t(k[1] - box->lo[1]),
-                   z = uint64_t(k[2] - box->lo[2]);  // wraps to huge when below lo
-    if (x >= box->nx || y >= box->ny || z >= box->nz) {
-      stray = true;
-      return;
-    }
-    const uint64_t i = (x * box->ny + y) * box->nz + z;
+  static void set(std::vector<uint64_t>& bits, uint64_t i) {
     bits[i >> 6] |= uint64_t(1) << (i & 63);
   }
-  void freeKey(const OcTreeKey& k) { set(free_bits, k); }
-  void occupiedKey(const OcTreeKey& k) { set(occupied_bits, k); }
+  // The bit of key k, or false when it lies outside the box.
+  bool position(const OcTreeKey& k, uint64_t& i, int64_t r[3]) const {
+    for (int d = 0; d < 3; ++d) r[d] = int64_t(k[d]) - int64_t(box->lo[d]);
+    if (uint64_t(r[0]) >= box->nx || uint64_t(r[1]) >= box->ny || uint64_t(r[2]) >= box->nz)
+      return false;
+    i = box->bit(uint64_t(r[0]), uint64_t(r[1]), uint64_t(r[2]));
+    return true;
+  }
 };
 
 struct VectorSink {
@@ -77,14 +93,62 @@ struct RayEnds {
   std::vector<char> in_range;
 };
 
-template <class Sink>
+// The rays of a cloud into per-thread bitsets: computeRayKeys' keys as free (walked by
+// walkSegment with a running bit position, no key vector), the end voxel as occupied.
 void walkRays(const octomap::OcTree& tree, const octomap::point3d& o, const RayEnds& ends,
-              std::vector<Sink>& sinks) {
+              std::vector<BitSink>& sinks) {
+  const KeySpace keys(tree.getResolution());
+  const int64_t count = int64_t(ends.points.size());
+  OcTreeKey ko;
+  if (!keys.coordToKeyChecked(o, ko)) return;
+#pragma omp parallel num_threads(int(sinks.size()))
+  {
+    BitSink& sink = sinks[threadId()];
+    const KeyBox& box = *sink.box;
+    const int64_t stride[3] = {box.stride(0), box.stride(1), box.stride(2)};
+    const uint64_t n[3] = {box.nx, box.ny, box.nz};
+    uint64_t origin_bit = 0;
+    int64_t origin_r[3];
+    if (!sink.position(ko, origin_bit, origin_r)) sink.stray = true;
+#pragma omp for schedule(dynamic, 512)
+    for (int64_t i = 0; i < count; ++i) {
+      if (sink.stray) continue;
+      const octomap::point3d& p = ends.points[i];
+      OcTreeKey ke;
+      if (!keys.coordToKeyChecked(p, ke)) continue;  // computeRayKeys refuses the ray
+      if (ke != ko) {
+        BitSink::set(sink.free_bits, origin_bit);
+        int64_t r[3] = {origin_r[0], origin_r[1], origin_r[2]};
+        uint64_t bit = origin_bit;
+        walkSegment(
+            keys, o, ko, p, ke,
+            [&](auto D, int step) {
+              r[D] += step;
+              bit += step * stride[D];
+              return uint64_t(r[D]) < n[D];
+            },
+            [&] { BitSink::set(sink.free_bits, bit); });
+      }
+      uint64_t end_bit;
+      int64_t end_r[3];
+      if (ends.in_range[i]) {
+        if (sink.position(ke, end_bit, end_r))
+          BitSink::set(sink.occupied_bits, end_bit);
+        else
+          sink.stray = true;
+      }
+    }
+  }
+}
+
+// The same walk into key vectors: boxes too large for bitsets.
+void walkRays(const octomap::OcTree& tree, const octomap::point3d& o, const RayEnds& ends,
+              std::vector<VectorSink>& sinks) {
   const int64_t count = int64_t(ends.points.size());
 #pragma omp parallel num_threads(int(sinks.size()))
   {
     octomap::KeyRay ray;
-    Sink& sink = sinks[threadId()];
+    VectorSink& sink = sinks[threadId()];
 #pragma omp for schedule(dynamic, 512)
     for (int64_t i = 0; i < count; ++i) {
       const octomap::point3d& p = ends.points[i];
@@ -96,17 +160,22 @@ void walkRays(const octomap::OcTree& tree, const octomap::point3d& o, const RayE
   }
 }
 
-// Sorted distinct free (minus occupied) and occupied keys from the per-thread bitsets.
-void readBits(const KeyBox& box, std::vector<BitSink>& sinks, int threads,
-              std::vector<uint64_t>& free, std::vector<uint64_t>& occupied) {
+// Sorted distinct free (minus occupied) and occupied keys from the per-thread bitsets. Free
+// keys at the clamping minimum (the saturation mask) are left out: a miss changes nothing
+// there.
+size_t readBits(const KeyBox& box, std::vector<BitSink>& sinks, int threads,
+                const SaturatedFree& saturated, std::vector<uint64_t>& free,
+                std::vector<uint64_t>& occupied) {
   const int64_t words = int64_t(box.words());
   std::vector<std::vector<uint64_t>> free_parts(threads), occupied_parts(threads);
-#pragma omp parallel num_threads(threads)
+  size_t skipped = 0;
+#pragma omp parallel num_threads(threads) reduction(+ : skipped)
   {
     std::vector<uint64_t>& f = free_parts[threadId()];
     std::vector<uint64_t>& o = occupied_parts[threadId()];
-#pragma omp for schedule( \
-        static)  // static: thread t gets the t-th range, so parts concatenate sorted
+    SaturatedFree::Reader mask(saturated);
+    // static: thread t gets the t-th range, so the parts concatenate sorted
+#pragma omp for schedule(static)
     for (int64_t w = 0; w < words; ++w) {
       uint64_t fw = 0, ow = 0;
       for (const BitSink& s : sinks) {
@@ -114,14 +183,21 @@ void readBits(const KeyBox& box, std::vector<BitSink>& sinks, int threads,
         ow |= s.occupied_bits[w];
       }
       fw &= ~ow;  // occupied wins
-      for (; fw; fw &= fw - 1) f.push_back(box.packedAt(uint64_t(w) * 64 + __builtin_ctzll(fw)));
-      for (; ow; ow &= ow - 1) o.push_back(box.packedAt(uint64_t(w) * 64 + __builtin_ctzll(ow)));
+      for (; fw; fw &= fw - 1) {
+        const uint64_t p = box.packedAt(uint64_t(w), __builtin_ctzll(fw));
+        if (mask.test(p >> 32, (p >> 16) & 0xFFFF, p & 0xFFFF))
+          ++skipped;
+        else
+          f.push_back(p);
+      }
+      for (; ow; ow &= ow - 1) o.push_back(box.packedAt(uint64_t(w), __builtin_ctzll(ow)));
     }
   }
   for (int t = 0; t < threads; ++t) {
     free.insert(free.end(), free_parts[t].begin(), free_parts[t].end());
     occupied.insert(occupied.end(), occupied_parts[t].begin(), occupied_parts[t].end());
   }
+  return skipped;
 }
 
 std::vector<uint64_t> sortedUnion(std::vector<VectorSink>& sinks, bool occupied) {
@@ -176,21 +252,23 @@ class LeafFinder {
 
 // One hit or miss for every key (sorted): existing leaves in parallel, the rest serially.
 // erase (misses only): an occupied voxel is set free at once (the dynamic-object eraser).
+// Keys of voxels that end at the clamping minimum are added to `saturated` (misses only).
 // Returns how many voxels were erased.
 size_t applyUpdates(octomap::OcTree& tree, const std::vector<uint64_t>& keys, bool hit, bool erase,
-                    int threads) {
+                    int threads, std::vector<uint64_t>& saturated) {
   const float update = hit ? tree.getProbHitLog() : tree.getProbMissLog();
   const float clamp_min = tree.getClampingThresMinLog();
   const float clamp_max = tree.getClampingThresMaxLog();
   const float occupied = tree.getOccupancyThresLog();
   erase = erase && !hit;
   const int64_t n = int64_t(keys.size());
-  std::vector<std::vector<uint64_t>> deferred(threads);
+  std::vector<std::vector<uint64_t>> deferred(threads), reached(threads);
   size_t erased = 0;
 #pragma omp parallel num_threads(threads) reduction(+ : erased)
   {
     LeafFinder finder(tree);
     std::vector<uint64_t>& later = deferred[threadId()];
+    std::vector<uint64_t>& at_min = reached[threadId()];
 #pragma omp for schedule(static)
     for (int64_t i = 0; i < n; ++i) {
       OcTreeNode* leaf = finder.find(unpackKey(keys[i]));
@@ -201,12 +279,17 @@ size_t applyUpdates(octomap::OcTree& tree, const std::vector<uint64_t>& keys, bo
       const float value = leaf->getLogOdds();
       if (erase && value > occupied) {
         leaf->setLogOdds(clamp_min);
+        at_min.push_back(keys[i]);
         ++erased;
         continue;
       }
       // OctoMap's early abort: a clamped voxel does not move further the same way.
-      if (hit ? value >= clamp_max : value <= clamp_min) continue;
+      if (hit ? value >= clamp_max : value <= clamp_min) {
+        if (!hit) at_min.push_back(keys[i]);  // at the minimum, but not in the mask yet
+        continue;
+      }
       tree.updateNodeLogOdds(leaf, update);
+      if (!hit && leaf->getLogOdds() <= clamp_min) at_min.push_back(keys[i]);
     }
   }
   for (const auto& part : deferred)
@@ -215,11 +298,14 @@ size_t applyUpdates(octomap::OcTree& tree, const std::vector<uint64_t>& keys, bo
       const OcTreeNode* node = erase ? tree.search(k) : nullptr;  // inside a pruned node?
       if (node != nullptr && tree.isNodeOccupied(node)) {
         tree.setNodeValue(k, clamp_min, true);
+        saturated.push_back(p);
         ++erased;
-      } else {
-        tree.updateNode(k, hit, true);
+        continue;
       }
+      node = tree.updateNode(k, hit, true);  // the leaf, or the pruned node holding it
+      if (!hit && node->getLogOdds() <= clamp_min) saturated.push_back(p);
     }
+  for (const auto& part : reached) saturated.insert(saturated.end(), part.begin(), part.end());
   return erased;
 }
 
@@ -243,9 +329,7 @@ KeyBox cloudBox(const octomap::OcTree& tree, const octomap::point3d& o,
     hi[a] = hi[a] < 0xFFFF ? hi[a] + 1 : 0xFFFF;
   }
   box.lo = lo;
-  box.nx = hi[0] - lo[0] + 1u;
-  box.ny = hi[1] - lo[1] + 1u;
-  box.nz = hi[2] - lo[2] + 1u;
+  box.setSize(hi[0] - lo[0] + 1u, hi[1] - lo[1] + 1u, hi[2] - lo[2] + 1u);
   return box;
 }
 
@@ -276,11 +360,11 @@ InsertStats OccupancyMap::insertPointCloudParallel(const PointsRef& points,
   std::vector<uint64_t> free, occupied;
   const KeyBox box = cloudBox(tree, o, ends.points);
   bool done = false;
-  if (box.size() > 0 && box.size() <= kMaxBoxVoxels) {
+  if (box.size() > 0 && box.words() * 64 <= kMaxBoxVoxels) {
     std::vector<BitSink> sinks(static_cast<size_t>(n), BitSink{box});
     walkRays(tree, o, ends, sinks);
     done = std::none_of(sinks.begin(), sinks.end(), [](const BitSink& s) { return s.stray; });
-    if (done) readBits(box, sinks, n, free, occupied);
+    if (done) stats.skipped = readBits(box, sinks, n, saturated_, free, occupied);
   }
   if (!done) {
     std::vector<VectorSink> sinks(static_cast<size_t>(n));
@@ -290,8 +374,11 @@ InsertStats OccupancyMap::insertPointCloudParallel(const PointsRef& points,
     std::set_difference(all_free.begin(), all_free.end(), occupied.begin(), occupied.end(),
                         std::back_inserter(free));
   }
-  stats.erased = applyUpdates(tree, free, false, erase, n);
-  applyUpdates(tree, occupied, true, false, n);
+  std::vector<uint64_t> at_min, unused;
+  stats.erased = applyUpdates(tree, free, false, erase, n, at_min);
+  applyUpdates(tree, occupied, true, false, n, unused);
+  for (const uint64_t p : at_min) saturated_.set(unpackKey(p));
+  for (const uint64_t p : occupied) saturated_.reset(unpackKey(p));  // hits raise them
   return stats;
 }
 

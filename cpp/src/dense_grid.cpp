@@ -52,7 +52,7 @@ uint8_t DenseGrid::clearance(const octomap::OcTreeKey& key, bool ignore_unknown)
       int(key[0]) - min_key_[0], int(key[1]) - min_key_[1], int(key[2]) - min_key_[2])];
 }
 
-DenseGrid DenseGrid::fromMap(const OccupancyMap& map, int padding) {
+DenseGrid DenseGrid::fromMap(const OccupancyMap& map, int padding, bool clearance) {
   const octomap::OcTree& tree = map.tree();
   const std::vector<LeafRef> parts = walkParts(tree);
   std::array<int, 3> lo{65535, 65535, 65535}, hi{-1, -1, -1};
@@ -82,11 +82,11 @@ DenseGrid DenseGrid::fromMap(const OccupancyMap& map, int padding) {
     dims[d] = b - a + 1;
   }
   DenseGrid grid(tree.getResolution(), min_key, dims);
-  grid.update(map);
+  grid.update(map, clearance);
   return grid;
 }
 
-void DenseGrid::update(const OccupancyMap& map) {
+void DenseGrid::update(const OccupancyMap& map, bool clearance) {
   const octomap::OcTree& tree = map.tree();
   if (std::abs(tree.getResolution() - resolution()) > 1e-12)
     throw std::invalid_argument("DenseGrid::update: map resolution differs from the grid's");
@@ -107,7 +107,8 @@ void DenseGrid::update(const OccupancyMap& map) {
         for (int y = a[1]; y < b[1]; ++y)
           for (int x = a[0]; x < b[0]; ++x) data_[index(octomap::OcTreeKey(x, y, z))] = s;
     });
-  refreshClearance();
+  clearance_valid_ = false;
+  if (clearance) refreshClearance();
 }
 
 size_t DenseGrid::count(int8_t state) const {

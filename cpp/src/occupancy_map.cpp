@@ -297,12 +297,14 @@ size_t OccupancyMap::insertPointCloud(const PointsRef& points, const Eigen::Vect
     cloud.push_back(float(points(i, 0)), float(points(i, 1)), float(points(i, 2)));
   }
   if (cloud.size() > 0) {
+    saturated_.clear();  // OctoMap's own insertion: hits the mask does not follow
     tree_->insertPointCloud(cloud, toPoint(origin), max_range, lazy_eval);
   }
   return dropped;
 }
 
 void OccupancyMap::setOccupied(const PointsRef& points) {
+  saturated_.clear();
   for (Eigen::Index i = 0; i < points.rows(); ++i)
     if (finiteRow(points, i))
       tree_->setNodeValue(points(i, 0), points(i, 1), points(i, 2),
@@ -317,6 +319,7 @@ void OccupancyMap::setFree(const PointsRef& points) {
 }
 
 void OccupancyMap::setOccupiedKeys(const Keys& keys) {
+  saturated_.clear();
   for (Eigen::Index i = 0; i < keys.rows(); ++i) {
     for (int d = 0; d < 3; ++d)
       if (keys(i, d) < 0 || keys(i, d) > 65535)

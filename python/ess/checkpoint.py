@@ -13,12 +13,22 @@ mission object itself. Objects that must not be copied into it are stored by ref
   and points written after the checkpoint are written again, the same, by the resumed run.
 The C++ maps pickle themselves (OccupancyMap.toBytes: every node's log-odds), and the
 random generator pickles its state: the resumed mission goes on exactly as the original.
+
+The mission is pickled when save() is called, so the checkpoint is its state at that moment;
+compressing the pickle (zlib level 1: a hall's LiDAR model is ~20 times smaller) and writing
+the file run in a background thread, since both release the GIL and take a second or two on
+a hall, while the mission goes on. The next save(), load(), remove() and wait() of the same
+folder first wait for it (and raise what it raised). A kill while it writes leaves the
+previous checkpoint, whose recorded file lengths the resumed run cuts back to.
 """
 
 from __future__ import annotations
 
+import io
 import os
 import pickle
+import threading
+import zlib
 from pathlib import Path
 
 from ess.errors import InputError
@@ -26,7 +36,9 @@ from ess.journal import Journal
 from ess.sim.clouds import PlyWriter
 
 CHECKPOINT = "checkpoint.pkl"
-FORMAT = 1
+FORMAT = 2  # 2: the mission pickle zlib-compressed as a whole (1: each map on its own)
+_writers: dict[str, threading.Thread] = {}  # folder -> the thread writing its checkpoint
+_failures: dict[str, BaseException] = {}  # folder -> what its last writer raised
 
 
 class _Pickler(pickle.Pickler):
@@ -67,18 +79,46 @@ def _name(path: Path, folder: Path) -> str:
 
 
 def save(folder: Path, header: dict, mission, shared: dict) -> None:
-    """Writes the checkpoint of `mission`; `shared` maps names to objects pickled by
-    reference (given to load() again)."""
+    """Checkpoints `mission` as it is now; `shared` maps names to objects pickled by
+    reference (given to load() again). The file is written in the background (module doc)."""
     folder = Path(folder)
-    path = folder / CHECKPOINT
-    tmp = folder / f".{CHECKPOINT}.partial"
-    with open(tmp, "wb") as f:
-        pickle.dump({"format": FORMAT, **header}, f, protocol=pickle.HIGHEST_PROTOCOL)
-        _Pickler(f, folder, shared).dump(mission)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    _sync_folder(folder)
+    wait(folder)
+    body = io.BytesIO()
+    _Pickler(body, folder, shared).dump(mission)
+    head = pickle.dumps({"format": FORMAT, **header}, protocol=pickle.HIGHEST_PROTOCOL)
+    writer = threading.Thread(target=_write, args=(folder, head, body), name="checkpoint")
+    _writers[_key(folder)] = writer
+    writer.start()
+
+
+def wait(folder: Path) -> None:
+    """Waits until the folder's checkpoint is on disk; raises what its writer raised."""
+    key = _key(folder)
+    writer = _writers.pop(key, None)
+    if writer is not None:
+        writer.join()
+    failure = _failures.pop(key, None)
+    if failure is not None:
+        raise failure
+
+
+def _key(folder: Path) -> str:
+    return str(Path(folder).resolve())
+
+
+def _write(folder: Path, head: bytes, body: io.BytesIO) -> None:
+    path, tmp = folder / CHECKPOINT, folder / f".{CHECKPOINT}.partial"
+    try:
+        data = zlib.compress(body.getbuffer(), 1)
+        with open(tmp, "wb") as f:
+            f.write(head)
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+        _sync_folder(folder)
+    except BaseException as err:  # noqa: BLE001 - handed to the mission's thread by wait()
+        _failures[_key(folder)] = err
 
 
 def read_header(folder: Path) -> dict:
@@ -101,11 +141,13 @@ def read_header(folder: Path) -> dict:
 
 def load(folder: Path, shared: dict):
     """The mission object of the checkpoint, its files cut back to the checkpoint."""
+    wait(folder)
     path = Path(folder) / CHECKPOINT
     with open(path, "rb") as f:
         pickle.load(f)  # the header
         try:
-            return _Unpickler(f, Path(folder), shared).load()
+            body = io.BytesIO(zlib.decompress(f.read()))
+            return _Unpickler(body, Path(folder), shared).load()
         except InputError:  # a file of the mission is not as the checkpoint left it
             raise
         except Exception as err:  # noqa: BLE001 - any damage: the checkpoint is unreadable
@@ -115,6 +157,7 @@ def load(folder: Path, shared: dict):
 
 def remove(folder: Path) -> None:
     """A mission that ended has nothing to resume."""
+    wait(folder)
     (Path(folder) / CHECKPOINT).unlink(missing_ok=True)
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import zlib
 from pathlib import Path
 
 import numpy as np
@@ -46,7 +45,7 @@ class _RayCasting:
 
 
 def _map_from_bytes(data: bytes) -> OccupancyMap:
-    return OccupancyMap(_raw=_core._OccupancyMap.from_bytes(zlib.decompress(data)))
+    return OccupancyMap(_raw=_core._OccupancyMap.from_bytes(bytes(data)))
 
 
 class OccupancyMap(_RayCasting):
@@ -60,9 +59,9 @@ class OccupancyMap(_RayCasting):
         self._raw = _raw
 
     def __reduce__(self):
-        # Mission checkpoints: every node's log-odds (C++ toBytes), zlib level 1: a hall's
-        # LiDAR model is about 15 times smaller, for half a second.
-        return _map_from_bytes, (zlib.compress(self._raw.to_bytes(), 1),)
+        # Mission checkpoints: every node's log-odds (C++ toBytes), uncompressed: the
+        # checkpoint compresses the whole pickle in its background writer (ess.checkpoint).
+        return _map_from_bytes, (self._raw.to_bytes(),)
 
     @classmethod
     def read(cls, path: str | os.PathLike) -> OccupancyMap:
@@ -139,11 +138,15 @@ class DenseGrid(_RayCasting):
         self._raw = raw
 
     @classmethod
-    def from_map(cls, occupancy_map: OccupancyMap, padding: int = 1) -> DenseGrid:
-        return cls(_core._DenseGrid.from_map(occupancy_map._raw, padding))
+    def from_map(cls, occupancy_map: OccupancyMap, padding: int = 1,
+                 clearance: bool = True) -> DenseGrid:
+        """Snapshot of the map over its known box grown by `padding` voxels. clearance False:
+        without the clearance fields, for snapshots only read as states (castRay still
+        works, voxel by voxel); they cost about as much as the rest."""
+        return cls(_core._DenseGrid.from_map(occupancy_map._raw, padding, clearance))
 
-    def update(self, occupancy_map: OccupancyMap) -> None:
-        self._raw.update(occupancy_map._raw)
+    def update(self, occupancy_map: OccupancyMap, clearance: bool = True) -> None:
+        self._raw.update(occupancy_map._raw, clearance)
 
     @property
     def resolution(self) -> float:

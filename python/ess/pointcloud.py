@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ess import _core
+
 
 def voxel_groups(points: np.ndarray, voxel: float) -> tuple[np.ndarray, np.ndarray]:
     """(inverse (N,) voxel label of each point, first (V,) index of each voxel's first point)."""
@@ -36,6 +38,11 @@ def downsample(points: np.ndarray, voxel: float, method: str = "centroid",
     of the kept points, to carry attributes along.
     """
     pts = np.asarray(points, np.float64).reshape(-1, 3)
+    if method == "centroid" and not return_index:
+        if not voxel > 0:
+            raise ValueError(f"voxel must be > 0 m, got {voxel}")
+        # The same grouping and sums in C++ (the LiDAR's hot path), bit for bit.
+        return _core._voxel_centroids(np.ascontiguousarray(pts), float(voxel))
     finite = np.flatnonzero(np.isfinite(pts).all(axis=1))
     pts = pts[finite]
     inverse, first = voxel_groups(pts, voxel)

@@ -167,3 +167,61 @@ TEST(CloudInsertion, EraseEqualsTheEraserThenOctomapsInsertion) {
     expectSameLeaves(reference, combined);
   }
 }
+
+// The saturation mask (saturated_free.hpp): voxels at the clamping minimum are skipped, and
+// the map still equals OctoMap's at every step, also when clamped-free voxels turn occupied.
+TEST(CloudInsertion, SaturatedFreeVoxelsAreSkippedExactly) {
+  std::mt19937 rng(5);
+  OccupancyMap reference(0.1), parallel(0.1);
+  const Eigen::Vector3d origin(0.21, 0.13, 0.52);
+  size_t skipped = 0;
+  for (int c = 0; c < 10; ++c) {  // five misses clamp a voxel: later clouds skip most voxels
+    const Points cloud = roomCloud(rng, origin, 3000);
+    reference.insertPointCloud(cloud, origin, -1.0, true);
+    skipped = parallel.insertPointCloudParallel(cloud, origin, -1.0, 2).skipped;
+  }
+  expectSameLeaves(reference, parallel);
+  EXPECT_GT(parallel.saturatedBlocks(), 0u);
+  EXPECT_GT(skipped, 10000u);
+  // Points in the clamped air: those voxels are hit (out of the mask), then missed again.
+  Points inside(200, 3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int i = 0; i < inside.rows(); ++i)
+    inside.row(i) =
+        (origin + Eigen::Vector3d(1.5 * u(rng), 1.5 * u(rng), 0.3 * u(rng))).transpose();
+  reference.insertPointCloud(inside, origin, -1.0, true);
+  parallel.insertPointCloudParallel(inside, origin, -1.0, 2);
+  expectSameLeaves(reference, parallel);
+  for (int c = 0; c < 3; ++c) {
+    const Points cloud = roomCloud(rng, origin, 3000);
+    reference.insertPointCloud(cloud, origin, -1.0, true);
+    parallel.insertPointCloudParallel(cloud, origin, -1.0, 2);
+  }
+  expectSameLeaves(reference, parallel);
+}
+
+// Writes the mask cannot follow drop it: a clamped-free voxel set occupied from outside is
+// updated again by the next miss, as OctoMap would.
+TEST(CloudInsertion, WritesFromOutsideDropTheSaturationMask) {
+  std::mt19937 rng(9);
+  OccupancyMap reference(0.1), parallel(0.1);
+  const Eigen::Vector3d origin(0.21, 0.13, 0.52);
+  for (int c = 0; c < 8; ++c) {
+    const Points cloud = roomCloud(rng, origin, 4000);
+    reference.insertPointCloud(cloud, origin, -1.0, true);
+    parallel.insertPointCloudParallel(cloud, origin, -1.0, 2);
+  }
+  ASSERT_GT(parallel.saturatedBlocks(), 0u);
+  Points air(3, 3);
+  air << 1.05, 0.15, 0.55, -1.25, 0.45, 0.45, 0.55, -0.95, 0.65;
+  reference.setOccupied(air);
+  parallel.setOccupied(air);
+  EXPECT_EQ(parallel.saturatedBlocks(), 0u);
+  const Points cloud = roomCloud(rng, origin, 4000);
+  reference.insertPointCloud(cloud, origin, -1.0, true);
+  parallel.insertPointCloudParallel(cloud, origin, -1.0, 2);
+  expectSameLeaves(reference, parallel);
+  EXPECT_GT(parallel.saturatedBlocks(), 0u);
+  (void)parallel.tree();  // write access from outside
+  EXPECT_EQ(parallel.saturatedBlocks(), 0u);
+}

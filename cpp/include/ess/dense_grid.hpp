@@ -22,9 +22,11 @@ class DenseGrid {
   DenseGrid(double resolution, const octomap::OcTreeKey& min_key, const std::array<int, 3>& dims);
 
   // Snapshot of the map over its known bounding box, grown by `padding` voxels each side.
-  static DenseGrid fromMap(const OccupancyMap& map, int padding = 1);
+  // clearance false: no clearance fields (castRay then walks voxel by voxel), for snapshots
+  // that are only read as states (the similarity scores): the fields cost as much as the rest.
+  static DenseGrid fromMap(const OccupancyMap& map, int padding = 1, bool clearance = true);
   // Re-reads the states of the map's voxels that fall inside this grid.
-  void update(const OccupancyMap& map);
+  void update(const OccupancyMap& map, bool clearance = true);
 
   double resolution() const { return keys_.resolution(); }
   const KeySpace& keys() const { return keys_; }

@@ -7,6 +7,7 @@
 #include <utility>
 #include <vector>
 
+#include "ess/saturated_free.hpp"
 #include "ess/types.hpp"
 
 namespace ess {
@@ -14,6 +15,7 @@ namespace ess {
 struct InsertStats {
   size_t dropped = 0;  // non-finite points skipped
   size_t erased = 0;   // occupied voxels set free by the eraser
+  size_t skipped = 0;  // crossed voxels already at the clamping minimum (nothing to update)
 };
 
 class OccupancyMap {
@@ -73,11 +75,20 @@ class OccupancyMap {
                bool ignore_unknown, Eigen::Vector3d& end) const;
 
   const octomap::OcTree& tree() const { return *tree_; }
-  octomap::OcTree& tree() { return *tree_; }
+  // Write access from outside: the saturation mask (below) cannot follow, so it is dropped.
+  octomap::OcTree& tree() {
+    saturated_.clear();
+    return *tree_;
+  }
+  // Voxel blocks in the saturation mask (for tests and the benchmark's memory figure).
+  size_t saturatedBlocks() const { return saturated_.blocks(); }
 
  private:
   Points centers(bool occupied) const;
   std::unique_ptr<octomap::OcTree> tree_;
+  // Voxels at the clamping minimum, kept by insertPointCloudParallel, whose misses skip them;
+  // every other write clears it (saturated_free.hpp: a missing bit never changes a result).
+  SaturatedFree saturated_;
 };
 
 }  // namespace ess

@@ -97,4 +97,30 @@ struct RayWalker {
   }
 };
 
+// OctoMap's computeRayKeys walk from `origin` (in voxel ko) to `end` (in voxel ke != ko), with
+// the keys in the caller's hands: enter(Axis<D>(), s) runs at every step of s = ±1 along axis
+// D (the caller moves its key or index there) and returns false when the walk has left the
+// caller's box; visit() then runs for every voxel of the ray after the origin's, end's voxel
+// excluded. The origin's voxel is the caller's to handle (computeRayKeys' first key). The walk
+// stops at end's voxel, past the end's ray length, or outside the box.
+template <class Enter, class Visit>
+inline void walkSegment(const KeySpace& keys, const octomap::point3d& origin,
+                        const octomap::OcTreeKey& ko, const octomap::point3d& end,
+                        const octomap::OcTreeKey& ke, Enter&& enter, Visit&& visit) {
+  octomap::point3d direction = end - origin;
+  const float length = float(direction.norm());
+  direction /= length;
+  RayWalker w = RayWalker::start<HalfVoxel::kFloat>(keys, origin, direction, ko);
+  int k[3] = {ko[0], ko[1], ko[2]};
+  const int e[3] = {ke[0], ke[1], ke[2]};
+  while (true) {
+    const bool inside = w.advance([&](auto D, double) {
+      k[D] += w.step[D];
+      return enter(D, w.step[D]);
+    });
+    if ((k[0] == e[0] && k[1] == e[1] && k[2] == e[2]) || w.tNext() > length || !inside) return;
+    visit();
+  }
+}
+
 }  // namespace ess

@@ -85,7 +85,8 @@ def _count_codes(labels: np.ndarray, states: np.ndarray) -> tuple[int, int, int,
 
 
 def _compare_grid(model: OccupancyMap | DenseGrid, truth: Truth) -> Comparison:
-    grid = model if isinstance(model, DenseGrid) else DenseGrid.from_map(model, padding=0)
+    grid = (model if isinstance(model, DenseGrid)
+            else DenseGrid.from_map(model, padding=0, clearance=False))
     gmin, gdims = grid.min_key.astype(np.int64), np.array(grid.dims, np.int64)
     tmin, tdims = truth.min_key.astype(np.int64), np.array(truth.labels.shape, np.int64)
     lo, hi = np.maximum(gmin, tmin), np.minimum(gmin + gdims, tmin + tdims)

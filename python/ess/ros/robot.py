@@ -302,6 +302,7 @@ class RobotMission:
     # --- the end ---------------------------------------------------------------------------
     def _finish(self) -> None:
         node, out = self.node, self.out
+        checkpoint.wait(out)  # the last checkpoint on disk before the files are closed
         _spin_for(self.executor, STOP_GRACE_S / 2)  # the poses still on their way
         last = node.intake.poses.latest()
         if last is not None:

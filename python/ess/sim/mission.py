@@ -155,6 +155,7 @@ class SimMission:
     def finish(self, ended: bool = True) -> None:
         """The mission's files; ended: it is over (not stopped by an error), so its
         checkpoint goes (an interrupted one keeps it for --resume)."""
+        checkpoint.wait(self.out)  # the last checkpoint on disk before the files close
         write_models(self.phase, self.out)
         self.robot.tls_ply.close()
         self.robot.lidar_ply.close()
@@ -185,8 +186,9 @@ def coverage_row(truth: GroundTruth, phase: NbsPhase, tls_keys: np.ndarray, scan
     labels = truth.truth
     # The TLS data are points only (no free space): Eq. 3.8's S_M is their score.
     tls = compare_points(centre(unpack_keys(tls_keys), truth.resolution), labels)
-    static = compare(phase.static, labels)
-    dynamic = compare(phase.dynamic_model(), labels)
+    # The phase's snapshots when it has them (the decision's, the static update's).
+    static = compare(phase.grid("static", cached_only=True) or phase.static, labels)
+    dynamic = compare(phase.grid("dynamic", cached_only=True) or phase.dynamic_model(), labels)
     return CoverageRow(len(phase.scans), scan_phase, x, y, t, tls.S, tls.S_M, static.S,
                        static.S_M, dynamic.S, dynamic.S_M)
 

@@ -193,6 +193,7 @@ class PointMission:
     # --- output --------------------------------------------------------------------------
     def finish(self, ended: bool = True) -> None:
         """The mission's files; ended: it is over, so its checkpoint goes."""
+        checkpoint.wait(self.out)  # the last checkpoint on disk before the files close
         write_models(self.phase, self.out)
         self.tls_ply.close()
         self.lidar_ply.close()

@@ -84,13 +84,15 @@ def approximate_static(static_map: OccupancyMap, dynamic_map: OccupancyMap, posi
 
 
 def approximate_static_batch(static_map: OccupancyMap, dynamic_map: OccupancyMap, positions,
-                             scanner: Scanner, threads: int = 0) -> dict[str, int]:
+                             scanner: Scanner, dynamic_grid: DenseGrid | None = None,
+                             threads: int = 0) -> dict[str, int]:
     """All SPs at once (the first approximation, after the PK SPs, §3.4.3): one scan per
-    position against the same dynamic model, the snapshot shared. The result does not depend
-    on the order (free never overwrites occupied, and only dynamic-occupied voxels become
-    occupied). Returns the counts summed over the positions."""
+    position against the same dynamic model, the snapshot shared (dynamic_grid: a current
+    one, when at hand). The result does not depend on the order (free never overwrites
+    occupied, and only dynamic-occupied voxels become occupied). Returns the counts summed
+    over the positions."""
     positions = as_points(positions, "positions")
-    grid = DenseGrid.from_map(dynamic_map)
+    grid = dynamic_grid if dynamic_grid is not None else DenseGrid.from_map(dynamic_map)
     occupied = dynamic_map.occupied_centers()
     total = {"visible": 0, "newly_occupied": 0, "newly_free": 0}
     for p in positions:

@@ -115,9 +115,11 @@ class NbsPlanner:
         return bool(footprint.contains(c[None])[0] and reachable[c[1], c[0]])
 
     def decide(self, world_model: OccupancyMap, static_model: OccupancyMap,
-               position, region: Region | None = None) -> Decision:
+               position, region: Region | None = None,
+               static_grid: DenseGrid | None = None) -> Decision:
         """The next SP from the current models (§3.4.6); candidates and the voxels of their
-        gain restricted to `region` when one is given (§3.4.7)."""
+        gain restricted to `region` when one is given (§3.4.7). static_grid: a current
+        snapshot of static_model when the caller has one."""
         nbs, tls = self.config.nbs, self.config.tls
         cands = self.sample(self.footprint_grid(world_model), position, region)
         if len(cands) == 0:
@@ -125,7 +127,7 @@ class NbsPlanner:
         z = self.floor_z + tls.height_m
         xyz = np.column_stack([cands, np.full(len(cands), z)])
         band = (self.floor_z + nbs.gain_band[0], self.floor_z + nbs.gain_band[1])
-        grid = DenseGrid.from_map(static_model)
+        grid = static_grid if static_grid is not None else DenseGrid.from_map(static_model)
         g = gains(grid, xyz, self.directions, tls.min_range_m, tls.max_range_m, band,
                   region=None if region is None else region.plane_mask())
         best = int(np.argmax(g))

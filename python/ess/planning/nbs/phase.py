@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ess.config import Config
-from ess.maps import OccupancyMap
+from ess.maps import DenseGrid, OccupancyMap
 from ess.planning.grid2d import FREE
 from ess.planning.nbs.core import approximate_static, approximate_static_batch
 from ess.planning.nbs.decision import Decision, NbsPlanner
@@ -66,6 +66,9 @@ class NbsPhase:
         self.clouds = self.dropped_points = self.filtered_points = self.erased_voxels = 0
         self.last_pose: np.ndarray | None = None  # (x, y, z, yaw) of the last cloud's sensor
         self._stale = False  # clouds inserted lazily since the last update_inner()
+        # Dense snapshots of the models as they are now (None: changed since): the static
+        # update, the decision and the scores read the same model state, snapshot once.
+        self._grids: dict[str, DenseGrid] = {}
         self._returned = False  # went back to the start since the last scan
         self.parts: PartSchedule | None = None  # the parts one after another (§3.4.7)
 
@@ -116,6 +119,7 @@ class NbsPhase:
             points, pose[:3], self.config.lidar.max_range_m, erase=erase)
         self.erased_voxels += erased
         self._stale = True
+        self._grids.pop("dynamic", None)
         return CloudUse(len(points), dropped, filtered, erased)
 
     def add_scan(self, position, prior: bool = False) -> dict | None:
@@ -139,10 +143,12 @@ class NbsPhase:
             return None
         dynamic, tls = self.dynamic_model(), self.config.tls
         t0 = time.perf_counter()
+        grid = self.grid("dynamic")
         if len(pending) == 1:
-            stats = approximate_static(self.static, dynamic, pending[0], tls)
+            stats = approximate_static(self.static, dynamic, pending[0], tls, dynamic_grid=grid)
         else:
-            stats = approximate_static_batch(self.static, dynamic, pending, tls)
+            stats = approximate_static_batch(self.static, dynamic, pending, tls, grid)
+        self._grids.pop("static", None)
         self.approximated = len(self.scans)
         self.static_updates += 1
         return {"positions": len(pending), "compute_s": time.perf_counter() - t0, **stats}
@@ -165,7 +171,8 @@ class NbsPhase:
         if self.parts is not None:
             decision = self._next_in_part(position)
         else:
-            decision = self.planner.decide(self.dynamic_model(), self.static, position)
+            decision = self.planner.decide(self.dynamic_model(), self.static, position,
+                                           static_grid=self.grid("static"))
         if decision.action == "return":
             if self._returned or self.config.nbs.after_return == "stop":
                 decision.action = "end"
@@ -185,7 +192,7 @@ class NbsPhase:
             decision = Decision("end" if parts.last else "return", f"part {part}: {why}")
         else:
             decision = self.planner.decide(self.dynamic_model(), self.static, position,
-                                           parts.region())
+                                           parts.region(), static_grid=self.grid("static"))
             why = decision.reason
             decision.reason = f"part {part}: {decision.reason}"
         decision.part = part
@@ -210,6 +217,19 @@ class NbsPhase:
         free = np.zeros(len(cells), bool)
         free[inside] = grid.data[cells[inside, 1], cells[inside, 0]] == FREE
         return free
+
+    def grid(self, model: str, cached_only: bool = False) -> DenseGrid | None:
+        """The dense snapshot (with clearance fields) of the 'dynamic' or 'static' model as
+        it is now, made once per model state; cached_only: None unless it was made."""
+        if model not in self._grids and not cached_only:
+            source = self.dynamic_model() if model == "dynamic" else self.static
+            self._grids[model] = DenseGrid.from_map(source)
+        return self._grids.get(model)
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_grids"] = {}  # snapshots are made again, not checkpointed
+        return state
 
     def dynamic_model(self) -> OccupancyMap:
         """The dynamic model, its inner nodes brought up to date for reading."""

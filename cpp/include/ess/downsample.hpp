@@ -1,0 +1,14 @@
+#pragma once
+// Voxel downsampling to centroids, the hot half of ess.pointcloud.downsample: every LiDAR cloud
+// (a quarter of a million points) is thinned this way before it enters a model.
+#include "ess/types.hpp"
+
+namespace ess {
+
+// One point per cell of a plain grid of edge `voxel` (cell = floor(p / voxel) per axis, not
+// OctoMap's keys): the centroid of the cell's points, summed in input order in double, cells
+// in ascending (x, y, z) order. Rows that are not finite are dropped first. The result equals
+// ess.pointcloud.downsample(points, voxel, "centroid") bit for bit. voxel must be > 0.
+Points voxelCentroids(const PointsRef& points, double voxel);
+
+}  // namespace ess
