@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "ess/dense_grid.hpp"
 #include "ess/occupancy_map.hpp"
 
 namespace py = pybind11;
@@ -78,6 +79,10 @@ void define_grid2d(py::module_& m) {
             return Grid2D::fromOcTree(map.tree(), z_min, z_max);
           },
           py::arg("map"), py::arg("z_min"), py::arg("z_max"), Release())
+      .def_static("from_dense", &Grid2D::fromDenseGrid, py::arg("grid"), py::arg("z_min"),
+                  py::arg("z_max"), Release(),
+                  "from_map's projection of a current DenseGrid snapshot of the map (equal cells, "
+                  "origin and size), by an array pass.")
       .def_property_readonly("width", &Grid2D::width)
       .def_property_readonly("height", &Grid2D::height)
       .def_property_readonly("resolution", &Grid2D::resolution)

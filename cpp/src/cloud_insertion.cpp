@@ -250,6 +250,71 @@ class LeafFinder {
   unsigned valid_ = 0;  // path_[0 .. valid_-1] belong to last_
 };
 
+// OctoMap's updateNode(key, hit, lazy_eval = true) for keys in raster order, reusing the
+// previous key's path: keys without a finest leaf (new voxels, voxels inside pruned nodes)
+// cost an allocation each, not two descents from the root (search, then the recursion).
+// The same tree results: a pruned leaf on the way is expanded unless the update's early
+// abort holds there (clamped the update's way), missing children are created, and the leaf
+// gets the update. Nodes are never deleted here, so the cached path stays valid.
+class LeafMaker {
+ public:
+  LeafMaker(octomap::OcTree& tree, bool hit)
+      : tree_(tree),
+        depth_(tree.getTreeDepth()),
+        hit_(hit),
+        update_(hit ? tree.getProbHitLog() : tree.getProbMissLog()) {}
+
+  // The updated leaf, or the pruned leaf holding k when the early abort left it as it was.
+  OcTreeNode* update(const OcTreeKey& k) {
+    if (tree_.getRoot() == nullptr) {  // an empty tree: OctoMap creates the root
+      valid_ = 0;
+      return tree_.updateNode(k, hit_, true);
+    }
+    unsigned d = 0;
+    if (valid_ > 0) {
+      const unsigned diff = unsigned((k[0] ^ last_[0]) | (k[1] ^ last_[1]) | (k[2] ^ last_[2]));
+      const unsigned shared = diff ? depth_ - (32 - __builtin_clz(diff)) : depth_;
+      d = std::min(shared, valid_ - 1);
+    } else {
+      path_[0] = tree_.getRoot();
+    }
+    last_ = k;
+    bool created = false;
+    for (; d < depth_; ++d) {
+      OcTreeNode* node = path_[d];
+      const unsigned child = octomap::computeChildIdx(k, int(depth_ - 1 - d));
+      if (!tree_.nodeChildExists(node, child)) {
+        if (!created && !tree_.nodeHasChildren(node)) {  // a pruned leaf holding k
+          const float v = node->getLogOdds();
+          if (hit_ ? v >= tree_.getClampingThresMaxLog() : v <= tree_.getClampingThresMinLog()) {
+            valid_ = d + 1;
+            return node;  // the early abort: no change
+          }
+          tree_.expandNode(node);
+        } else {
+          tree_.createNodeChild(node, child);
+          created = true;
+        }
+      }
+      path_[d + 1] = tree_.getNodeChild(node, child);
+    }
+    valid_ = depth_ + 1;
+    OcTreeNode* leaf = path_[depth_];
+    tree_.updateNodeLogOdds(leaf, update_);
+    return leaf;
+  }
+  void forget() { valid_ = 0; }  // after a write that went around it
+
+ private:
+  octomap::OcTree& tree_;
+  const unsigned depth_;
+  const bool hit_;
+  const float update_;
+  OcTreeNode* path_[17] = {};
+  OcTreeKey last_;
+  unsigned valid_ = 0;  // path_[0 .. valid_-1] belong to last_
+};
+
 // One hit or miss for every key (sorted): existing leaves in parallel, the rest serially.
 // erase (misses only): an occupied voxel is set free at once (the dynamic-object eraser).
 // Keys of voxels that end at the clamping minimum are added to `saturated` (misses only).
@@ -292,17 +357,19 @@ size_t applyUpdates(octomap::OcTree& tree, const std::vector<uint64_t>& keys, bo
       if (!hit && leaf->getLogOdds() <= clamp_min) at_min.push_back(keys[i]);
     }
   }
+  LeafMaker maker(tree, hit);  // the deferred keys, in order (the parts concatenate sorted)
   for (const auto& part : deferred)
     for (const uint64_t p : part) {
       const OcTreeKey k = unpackKey(p);
       const OcTreeNode* node = erase ? tree.search(k) : nullptr;  // inside a pruned node?
       if (node != nullptr && tree.isNodeOccupied(node)) {
         tree.setNodeValue(k, clamp_min, true);
+        maker.forget();
         saturated.push_back(p);
         ++erased;
         continue;
       }
-      node = tree.updateNode(k, hit, true);  // the leaf, or the pruned node holding it
+      node = maker.update(k);  // the leaf, or the pruned node holding it
       if (!hit && node->getLogOdds() <= clamp_min) saturated.push_back(p);
     }
   for (const auto& part : reached) saturated.insert(saturated.end(), part.begin(), part.end());

@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <unordered_set>
 
+#include "ess/dense_grid.hpp"
 #include "ess/keys.hpp"
 #include "ess/octree_walk.hpp"
 
@@ -116,6 +117,40 @@ Grid2D Grid2D::fromOcTree(const octomap::OcTree& tree, double z_min, double z_ma
         if (value == kOccupiedCell || row[x] == kUnknownCell) row[x] = value;
     }
   }
+  return grid;
+}
+
+Grid2D Grid2D::fromDenseGrid(const DenseGrid& g, double z_min, double z_max) {
+  const KeySpace& keys = g.keys();
+  const double res = keys.resolution();
+  const int kz_lo = int(std::ceil(keys.toUnits(z_min) - 0.5 - 1e-9)) + kKeyCenter;  // as above
+  const int kz_hi = int(std::floor(keys.toUnits(z_max) - 0.5 + 1e-9)) + kKeyCenter;
+  const std::array<int, 3>& d = g.dims();
+  const octomap::OcTreeKey& k0 = g.minKey();
+  // Per column: known at any height (the leaves' xy footprint), and its state in the band.
+  std::vector<uint8_t> known(size_t(d[0]) * d[1], 0), band(size_t(d[0]) * d[1], kUnknownCell);
+  const int8_t* s = g.data().data();
+  for (int z = 0; z < d[2]; ++z) {
+    const bool in_band = int(k0[2]) + z >= kz_lo && int(k0[2]) + z <= kz_hi;
+    for (size_t c = 0; c < known.size(); ++c, ++s) {
+      if (*s == kUnknown) continue;
+      known[c] = 1;
+      if (in_band && (*s == kOccupied || band[c] == kUnknownCell))
+        band[c] = *s == kOccupied ? kOccupiedCell : kFreeCell;
+    }
+  }
+  int x_lo = INT_MAX, y_lo = INT_MAX, x_hi = INT_MIN, y_hi = INT_MIN;
+  for (int y = 0; y < d[1]; ++y)
+    for (int x = 0; x < d[0]; ++x)
+      if (known[size_t(y) * d[0] + x])
+        x_lo = std::min(x_lo, x), x_hi = std::max(x_hi, x), y_lo = std::min(y_lo, y),
+        y_hi = std::max(y_hi, y);
+  if (x_lo > x_hi) return Grid2D(0, 0, res, 0.0, 0.0);
+  Grid2D grid(x_hi - x_lo + 1, y_hi - y_lo + 1, res, (int(k0[0]) + x_lo - kKeyCenter) * res,
+              (int(k0[1]) + y_lo - kKeyCenter) * res);
+  for (int y = y_lo; y <= y_hi; ++y)
+    std::copy(&band[size_t(y) * d[0] + x_lo], &band[size_t(y) * d[0] + x_hi] + 1,
+              grid.data() + grid.index(0, y - y_lo));
   return grid;
 }
 

@@ -4,10 +4,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <random>
 #include <set>
 #include <vector>
 
+#include "ess/dense_grid.hpp"
 #include "ess/grid2d.hpp"
+#include "ess/occupancy_map.hpp"
 
 using ess::Cells;
 using ess::Grid2D;
@@ -268,4 +272,35 @@ TEST(Grid2D, VisitedCellsBehindWall) {
   EXPECT_EQ(batch[0], near);
   EXPECT_EQ(batch[1], g.visitedCells(2, 8, rays, 0.15));
   EXPECT_TRUE(g.visitedCells(-1, 0, rays, 0.0).empty());
+}
+
+// The projection of a DenseGrid snapshot equals the tree's: cells, origin and size, for
+// pruned nodes, bands that cut leaves, bands outside the map, any padding, an empty map.
+TEST(Grid2D, ProjectionOfADenseSnapshotEqualsTheTrees) {
+  auto tree = std::make_unique<octomap::OcTree>(0.1);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.3, 2.1), uz(-0.4, 1.7);
+  for (int i = 0; i < 4000; ++i) tree->updateNode(u(rng), u(rng), uz(rng), i % 3 == 0);
+  for (int i = 0; i < 4; ++i)  // an aligned free block that prunes
+    for (int j = 0; j < 4; ++j)
+      for (int k = 0; k < 4; ++k)
+        for (int r = 0; r < 3; ++r)
+          tree->updateNode(-3.15 + 0.1 * i, 0.05 + 0.1 * j, 0.05 + 0.1 * k, false);
+  tree->prune();
+  const ess::OccupancyMap map(std::move(tree));
+  for (const int padding : {0, 1, 3}) {
+    const ess::DenseGrid dense = ess::DenseGrid::fromMap(map, padding, false);
+    for (const auto& [lo, hi] : std::vector<std::pair<double, double>>{
+             {0.1, 0.9}, {0.0, 0.06}, {0.33, 0.41}, {-0.4, 1.7}, {5.0, 6.0}}) {
+      const Grid2D a = Grid2D::fromOcTree(map.tree(), lo, hi);
+      const Grid2D b = Grid2D::fromDenseGrid(dense, lo, hi);
+      ASSERT_EQ(a.width(), b.width());
+      ASSERT_EQ(a.height(), b.height());
+      EXPECT_DOUBLE_EQ(a.originX(), b.originX());
+      EXPECT_DOUBLE_EQ(a.originY(), b.originY());
+      EXPECT_EQ(rowsOf(a), rowsOf(b)) << "band " << lo << ".." << hi << " padding " << padding;
+    }
+  }
+  const ess::OccupancyMap empty(0.1);
+  EXPECT_EQ(Grid2D::fromDenseGrid(ess::DenseGrid::fromMap(empty), 0.1, 0.9).size(), 0u);
 }

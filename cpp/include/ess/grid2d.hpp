@@ -11,6 +11,8 @@
 
 namespace ess {
 
+class DenseGrid;
+
 // Integer cells (x, y), one per row.
 using Cells = Eigen::Matrix<int32_t, Eigen::Dynamic, 2, Eigen::RowMajor>;
 using CellsRef = Eigen::Ref<const Cells>;
@@ -51,6 +53,9 @@ class Grid2D {
   // occupied, unknown otherwise. Cell size = tree resolution and cell (i, j) is the column of
   // keys (key_min_x + i, key_min_y + j), over the xy footprint of all the tree's leaves.
   static Grid2D fromOcTree(const octomap::OcTree& tree, double z_min = 0.1, double z_max = 0.9);
+  // The same projection of a current snapshot of the tree (DenseGrid::fromMap, any padding):
+  // the same cells, origin and size, from an array pass instead of a tree walk.
+  static Grid2D fromDenseGrid(const DenseGrid& grid, double z_min = 0.1, double z_max = 0.9);
 
   int width() const { return width_; }
   int height() const { return height_; }

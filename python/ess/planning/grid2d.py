@@ -121,7 +121,8 @@ class Grid2D:
     def from_octree(cls, source, z_min: float = 0.1, z_max: float = 0.9) -> Grid2D:
         """§3.3.1 projection of a 3D model over z ∈ [z_min, z_max] (voxel centres).
 
-        source: a .bt/.ot path, an ``ess.maps.OccupancyMap`` or its raw ``_OccupancyMap``.
+        source: a .bt/.ot path, an ``ess.maps.OccupancyMap`` or its raw ``_OccupancyMap``, or
+        a current ``ess.maps.DenseGrid`` snapshot of one (the same grid, from an array pass).
         Cell size and cell edges are the octree's; cells never observed stay unknown.
         """
         if not z_min <= z_max:
@@ -132,6 +133,8 @@ class Grid2D:
                 raise FileNotFoundError(f"{path}: no such octree file")
             return cls._wrap(_core._Grid2D.from_octree_file(path, float(z_min), float(z_max)))
         raw = getattr(source, "_raw", source)
+        if isinstance(raw, _core._DenseGrid):
+            return cls._wrap(_core._Grid2D.from_dense(raw, float(z_min), float(z_max)))
         return cls._wrap(_core._Grid2D.from_map(raw, float(z_min), float(z_max)))
 
     # --- geometry -------------------------------------------------------------------------

@@ -10,12 +10,14 @@ from __future__ import annotations
 import numpy as np
 
 from ess.config import Config
-from ess.maps import OccupancyMap
+from ess.maps import DenseGrid, OccupancyMap
 from ess.planning.grid2d import FREE, Grid2D
 
 
-def lidar_band_grid(world_model: OccupancyMap, config: Config, floor_z: float) -> Grid2D:
-    """The model projected over planner.z_band above floor_z, not inflated.
+def lidar_band_grid(world_model: OccupancyMap | DenseGrid, config: Config,
+                    floor_z: float) -> Grid2D:
+    """The model (or a current snapshot of it) projected over planner.z_band above floor_z,
+    not inflated.
 
     The band starts clear of the floor's LiDAR noise: floor hits scatter by about two
     range-noise sigmas above the floor voxel, and counted as obstacles they would wall

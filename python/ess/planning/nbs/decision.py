@@ -64,8 +64,9 @@ class NbsPlanner:
         self.directions = np.ascontiguousarray(dirs[polar >= phi_min - 1e-9])
         self.rejected: list[tuple[float, float]] = []  # targets the robot could not reach
 
-    def footprint_grid(self, world_model: OccupancyMap) -> Grid2D:
-        """Cells where the robot's footprint is known free in the world model (§3.4.4)."""
+    def footprint_grid(self, world_model: OccupancyMap | DenseGrid) -> Grid2D:
+        """Cells where the robot's footprint is known free in the world model (§3.4.4), or
+        in a current snapshot of it."""
         grid = lidar_band_grid(world_model, self.config, self.floor_z)
         return grid.inflate(self.config.robot.inflation_m, unknown_as_occupied=True)
 
@@ -114,7 +115,7 @@ class NbsPlanner:
         c = footprint.world_to_cell(p[None])[0]
         return bool(footprint.contains(c[None])[0] and reachable[c[1], c[0]])
 
-    def decide(self, world_model: OccupancyMap, static_model: OccupancyMap,
+    def decide(self, world_model: OccupancyMap | DenseGrid, static_model: OccupancyMap,
                position, region: Region | None = None,
                static_grid: DenseGrid | None = None) -> Decision:
         """The next SP from the current models (§3.4.6); candidates and the voxels of their

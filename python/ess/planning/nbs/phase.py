@@ -171,7 +171,7 @@ class NbsPhase:
         if self.parts is not None:
             decision = self._next_in_part(position)
         else:
-            decision = self.planner.decide(self.dynamic_model(), self.static, position,
+            decision = self.planner.decide(self._world_model(), self.static, position,
                                            static_grid=self.grid("static"))
         if decision.action == "return":
             if self._returned or self.config.nbs.after_return == "stop":
@@ -191,7 +191,7 @@ class NbsPhase:
             why = f"its share of {parts.share} NBS SPs is used"
             decision = Decision("end" if parts.last else "return", f"part {part}: {why}")
         else:
-            decision = self.planner.decide(self.dynamic_model(), self.static, position,
+            decision = self.planner.decide(self._world_model(), self.static, position,
                                            parts.region(), static_grid=self.grid("static"))
             why = decision.reason
             decision.reason = f"part {part}: {decision.reason}"
@@ -211,7 +211,7 @@ class NbsPhase:
     def footprint_free(self, xy) -> np.ndarray:
         """(N,) bool: whether the robot's footprint at each of the (N, 2) positions is known
         free in the dynamic model (a safe place to go back to, §3.5.1). One grid for all."""
-        grid = self.planner.footprint_grid(self.dynamic_model())
+        grid = self.planner.footprint_grid(self._world_model())
         cells = grid.world_to_cell(np.asarray(xy, np.float64).reshape(-1, 2))
         inside = grid.contains(cells)
         free = np.zeros(len(cells), bool)
@@ -225,6 +225,11 @@ class NbsPhase:
             source = self.dynamic_model() if model == "dynamic" else self.static
             self._grids[model] = DenseGrid.from_map(source)
         return self._grids.get(model)
+
+    def _world_model(self) -> OccupancyMap | DenseGrid:
+        """The dynamic model for projections: its snapshot when one is at hand (the same
+        2D grid, cheaper), else the model."""
+        return self.grid("dynamic", cached_only=True) or self.dynamic_model()
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
