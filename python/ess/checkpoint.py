@@ -23,10 +23,10 @@ from pathlib import Path
 
 from ess.errors import InputError
 from ess.journal import Journal
-from ess.sim.clouds import PlyWriter
+from ess.sim.clouds import CloudWriter
 
 CHECKPOINT = "checkpoint.pkl"
-FORMAT = 1
+FORMAT = 2  # 2: the cloud writers are CloudWriter (tls_cloud, lidar_cloud), issue 12
 
 
 class _Pickler(pickle.Pickler):
@@ -40,7 +40,7 @@ class _Pickler(pickle.Pickler):
             return ("shared", name)
         if isinstance(obj, Journal):
             return ("journal", _name(obj.path, self.folder), obj.sync())
-        if isinstance(obj, PlyWriter):
+        if isinstance(obj, CloudWriter):
             return ("ply", _name(obj.path, self.folder), *obj.sync())
         return None
 
@@ -56,7 +56,7 @@ class _Unpickler(pickle.Unpickler):
         if kind == "shared":
             return self.shared[name]
         if pid not in self.opened:
-            reopen = Journal.reopen if kind == "journal" else PlyWriter.reopen
+            reopen = Journal.reopen if kind == "journal" else CloudWriter.reopen
             self.opened[pid] = reopen(self.folder / name, *state)
         return self.opened[pid]
 

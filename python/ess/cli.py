@@ -118,6 +118,10 @@ def _parser() -> argparse.ArgumentParser:
                      help="ess: PK + NBS static scans; frontier: the LiDAR-only frontier "
                           "baseline of §4.1 (default: mission.planner of the config)")
     sim.add_argument("--seed", type=int, help="random seed (default 0)")
+    sim.add_argument("--cloud-format", choices=("laz", "ply"),
+                     help="format of tls/lidar/gathered clouds (default: output.format)")
+    sim.add_argument("--full-points", action="store_true", default=None,
+                     help="keep every TLS point (output.tls_voxel_m 0: no thinning)")
 
     info = sub.add_parser("map", help="OctoMap files").add_subparsers(dest="map_command",
                                                                       required=True)
@@ -239,20 +243,22 @@ def _cmd_simulate(args) -> None:
                                 ("--prior", args.prior), ("--pk-sps", args.pk_sps),
                                 ("--max-sps", args.max_sps), ("--config", args.config),
                                 ("--joy-script", args.joy_script), ("--planner", args.planner),
-                                ("--seed", args.seed)) if v is not None]
+                                ("--seed", args.seed), ("--cloud-format", args.cloud_format),
+                                ("--full-points", args.full_points)) if v is not None]
         if given:
             raise InputError(f"--resume goes on with the mission as it was started: "
                              f"give no {', '.join(given)}", field="--resume")
         reason = resume(args.resume)
         print(f"mission stopped: {reason}")
         print(f"mission folder: {args.resume} (journal.jsonl, coverage.png, static.bt, "
-              "tls.ply, ...)")
+              "the gathered clouds, ...)")
         return
     if args.truth is None or args.output is None:
         raise InputError("give the truth world and -o MISSION_DIR (or --resume MISSION_DIR)",
                          field="simulate")
     overrides = {"nbs.max_sps": args.max_sps,
-                 "mission.planner": args.planner}
+                 "mission.planner": args.planner, "output.format": args.cloud_format,
+                 "output.tls_voxel_m": 0.0 if args.full_points else None}
     pk_sps = args.pk_sps
     if pk_sps is not None and pk_sps < 0:
         raise InputError(f"expected 0 or more, got {pk_sps}", field="--pk-sps")
@@ -265,7 +271,8 @@ def _cmd_simulate(args) -> None:
                       use_pk=pk_sps != 0, joy_script=args.joy_script)
     print(f"mission stopped: {reason}")
     frontier = config.mission.planner == "frontier"
-    data = "gathered.ply, lidar.ply" if frontier else "static.bt, tls.ply"
+    fmt = config.output.format
+    data = f"gathered.{fmt}, lidar.{fmt}" if frontier else f"static.bt, tls.{fmt}"
     print(f"mission folder: {args.output} (journal.jsonl, coverage.png, {data}, ...)")
 
 

@@ -225,6 +225,15 @@ class MissionConfig:
 
 
 @dataclass(frozen=True)
+class OutputConfig:
+    """How a mission folder stores its gathered clouds (config/output.yaml has the reasons)."""
+
+    format: Literal["laz", "ply"]  # tls/lidar/gathered.laz (compressed) or the plain PLY
+    tls_voxel_m: float = _rule(ge=0)  # each TLS scan thinned to its first point per voxel;
+    #   0: every point
+
+
+@dataclass(frozen=True)
 class EvaluationConfig:
     """Scoring gathered data (§3.6.2); config/evaluation.yaml has every value's reason."""
 
@@ -393,6 +402,7 @@ class Config:
     teleop: TeleopConfig
     ros: RosConfig
     mission: MissionConfig
+    output: OutputConfig
     evaluation: EvaluationConfig
     frontier: FrontierConfig
     faults: FaultsConfig
@@ -401,7 +411,7 @@ class Config:
 
 SECTIONS = {"planner": PlannerConfig, "robot": RobotConfig, "nbs": NbsConfig, "tls": ScannerConfig,
             "lidar": ScannerConfig, "control": ControlConfig, "teleop": TeleopConfig,
-            "ros": RosConfig, "mission": MissionConfig,
+            "ros": RosConfig, "mission": MissionConfig, "output": OutputConfig,
             "evaluation": EvaluationConfig, "frontier": FrontierConfig, "faults": FaultsConfig,
             "people": PeopleConfig}
 _ORDERED = {ScannerConfig: [("min_range_m", "max_range_m"), ("v_min_deg", "v_max_deg")]}
@@ -609,7 +619,7 @@ def load_config(path: str | Path | None = None, overrides: Mapping | None = None
     if not isinstance(scanners, dict) or not isinstance(scanners.get("presets"), dict):
         raise InputError("expected a mapping with 'presets', 'tls', 'lidar'", path=scanners_path)
     layers = _Layers(scanners["presets"], scanners_path)
-    for section in ("planner", "robot", "nbs", "control", "teleop", "ros", "mission",
+    for section in ("planner", "robot", "nbs", "control", "teleop", "ros", "mission", "output",
                     "evaluation", "frontier", "faults", "people"):
         layers.section(section, _read_yaml(config_path(f"{section}.yaml")),
                        config_path(f"{section}.yaml"))

@@ -12,7 +12,7 @@ import pytest
 from ess.errors import InputError
 from ess.evaluation import cloud_io
 from ess.evaluation.cloud_io import GatheredCloud, read_cloud
-from ess.sim.clouds import NO_OBJECT, PlyWriter
+from ess.sim.clouds import NO_OBJECT, CloudWriter
 from pye57 import libe57
 from scipy.spatial.transform import Rotation
 
@@ -240,7 +240,7 @@ def test_ess_ply_writer_output(tmp_path):
     rng = np.random.default_rng(10)
     pts = rng.uniform(0, 16, (1000, 3))
     ids = rng.integers(-2, 5, 1000).astype(np.int32)
-    writer = PlyWriter(tmp_path / "tls.ply")
+    writer = CloudWriter(tmp_path / "tls.ply")
     writer.append(pts[:600], ids[:600])
     writer.append(pts[600:])  # ids default to NO_OBJECT
     path = writer.close()

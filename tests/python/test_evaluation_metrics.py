@@ -12,7 +12,7 @@ from ess.evaluation.gathered import load_gathered
 from ess.evaluation.localisation import read_localisation
 from ess.evaluation.objects import object_points, read_objects, true_shifts
 from ess.mission_files import write_localisation
-from ess.sim.clouds import PlyWriter
+from ess.sim.clouds import CloudWriter
 from ess.world.reference import read_ply, read_scans_ply
 
 
@@ -89,7 +89,7 @@ def test_object_points_groups_by_id_without_the_shell():
 
 
 def test_tls_ply_carries_the_scan_index(tmp_path):
-    w = PlyWriter(tmp_path / "tls.ply", scans=True)
+    w = CloudWriter(tmp_path / "tls.ply", scans=True)
     w.append(np.ones((3, 3)), np.array([4, 5, 6]), scan=0)
     w.append(np.full((2, 3), 2.0), None, scan=1)
     w.close()
@@ -102,7 +102,7 @@ def test_tls_ply_carries_the_scan_index(tmp_path):
 
 
 def test_old_tls_ply_gets_its_scan_index_from_the_journal(tmp_path):
-    w = PlyWriter(tmp_path / "tls.ply")
+    w = CloudWriter(tmp_path / "tls.ply")
     w.append(np.ones((4, 3)))
     w.append(np.ones((6, 3)))
     w.close()
@@ -113,6 +113,6 @@ def test_old_tls_ply_gets_its_scan_index_from_the_journal(tmp_path):
 
 
 def test_a_mission_without_gathered_points_is_refused(tmp_path):
-    PlyWriter(tmp_path / "tls.ply", scans=True).close()
+    CloudWriter(tmp_path / "tls.ply", scans=True).close()
     with pytest.raises(InputError, match="no gathered points"):
         load_gathered(tmp_path)

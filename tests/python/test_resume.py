@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from ess.checkpoint import CHECKPOINT
 from ess.journal import KILL_AFTER_EVENT, Journal, read_journal
-from ess.sim.clouds import PlyWriter
+from ess.sim.clouds import CloudWriter
 from ess.world.reference import read_scans_ply
 
 # A small, fast mission: 3 PK + 3 NBS scans with a coarse LiDAR.
@@ -191,12 +191,12 @@ def test_journal_reopen_cuts_back_to_the_checkpoint(tmp_path):
 
 
 def test_ply_reopen_cuts_back_and_takes_back_a_closed_cloud(tmp_path):
-    writer = PlyWriter(tmp_path / "tls.ply", scans=True)
+    writer = CloudWriter(tmp_path / "tls.ply", scans=True)
     writer.append(np.ones((5, 3)), scan=0)
     state = writer.sync()
     writer.append(np.full((7, 3), 2.0), scan=1)  # after the checkpoint: dropped on resume
     writer.close()  # the mission was stopped by an error and closed its files
-    again = PlyWriter.reopen(tmp_path / "tls.ply", *state)
+    again = CloudWriter.reopen(tmp_path / "tls.ply", *state)
     again.append(np.full((2, 3), 3.0), scan=1)
     again.close()
     points, _, scan = read_scans_ply(tmp_path / "tls.ply")

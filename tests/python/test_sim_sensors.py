@@ -11,7 +11,7 @@ from ess.config import load_config
 from ess.errors import InputError
 from ess.keys import KEY_OFFSET
 from ess.maps import OccupancyMap
-from ess.sim import NO_OBJECT, GroundTruth, LidarModel, PlyWriter, TlsModel, downsample
+from ess.sim import NO_OBJECT, GroundTruth, LidarModel, CloudWriter, TlsModel, downsample
 from ess.sim.lidar import range_sigma
 from ess.world.build import build_world
 from ess.world.reference import read_ply
@@ -242,7 +242,7 @@ def test_ply_writer_appends_and_finalises_atomically(tmp_path):
     rng = np.random.default_rng(10)
     a, b = rng.uniform(-5, 50, (1000, 3)), rng.uniform(-5, 50, (10, 3))
     b[3] = np.nan
-    with PlyWriter(path) as w:
+    with CloudWriter(path) as w:
         assert w.append(a, np.arange(1000)) == 1000
         w.flush()
         pts, ids = read_ply(w.partial_path)  # complete after every flush
@@ -251,7 +251,7 @@ def test_ply_writer_appends_and_finalises_atomically(tmp_path):
     pts, ids = read_ply(path)
     np.testing.assert_allclose(pts, np.r_[a, np.delete(b, 3, 0)].astype(np.float32))
     assert (ids[:1000] == np.arange(1000)).all() and (ids[1000:] == NO_OBJECT).all()
-    with pytest.raises(RuntimeError), PlyWriter(path) as w:
+    with pytest.raises(RuntimeError), CloudWriter(path) as w:
         w.append(a)
         raise RuntimeError("crash")
     assert len(read_ply(path)[0]) == 1009  # the old cloud survives an aborted write

@@ -1,9 +1,11 @@
 """The gathered cloud of a mission folder, with the index of the scan each point came from.
 
-ESS missions store their TLS points in tls.ply (x, y, z, object_id, scan); the frontier
-baseline has no TLS and its gathered cloud is the LiDAR map (gathered.ply, §4.1). Missions
-written before tls.ply carried the scan index get it back from the journal, whose `scan`
-lines record how many points each scan added, in the order they were appended.
+ESS missions store their TLS points in tls.laz (x, y, z, object_id, scan; config
+output.format) or tls.ply (the same rows uncompressed; missions of earlier versions and
+output.format ply); the frontier baseline has no TLS and its gathered cloud is the LiDAR map
+(gathered.laz / gathered.ply, §4.1). Missions written before tls.ply carried the scan index
+get it back from the journal, whose `scan` lines record how many points each scan added, in
+the order they were appended (before TLS thinning existed, so the counts match).
 """
 
 from __future__ import annotations
@@ -15,9 +17,9 @@ import numpy as np
 
 from ess.errors import InputError
 from ess.journal import read_journal
-from ess.world.reference import read_scans_ply
+from ess.sim.clouds import read_cloud_file
 
-SOURCES = ("tls.ply", "gathered.ply")
+SOURCES = ("tls.laz", "tls.ply", "gathered.laz", "gathered.ply")  # the first that holds points
 
 
 @dataclass(frozen=True)
@@ -53,7 +55,8 @@ def _scan_from_journal(mission: Path, n: int) -> np.ndarray | None:
 
 
 def load_gathered(mission_dir: str | Path) -> Gathered:
-    """tls.ply if it holds points, else gathered.ply (the frontier baseline's LiDAR map)."""
+    """tls.laz / tls.ply if it holds points, else gathered.laz / gathered.ply (the frontier
+    baseline's LiDAR map)."""
     mission = Path(mission_dir)
     if not mission.is_dir():
         raise InputError("no such mission folder", path=mission)
@@ -61,12 +64,12 @@ def load_gathered(mission_dir: str | Path) -> Gathered:
         path = mission / name
         if not path.is_file():
             continue
-        points, _, scan = read_scans_ply(path)
+        points, _, scan = read_cloud_file(path)
         if not len(points):
             continue
         if not np.isfinite(points).all():
             raise InputError("the cloud has non-finite points", path=path)
-        if scan is None and name == "tls.ply":
+        if scan is None and name.startswith("tls."):
             scan = _scan_from_journal(mission, len(points))
         return Gathered(np.ascontiguousarray(points, np.float32), scan, path)
     raise InputError(f"no gathered points: none of {', '.join(SOURCES)} holds any", path=mission)

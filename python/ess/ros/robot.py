@@ -31,7 +31,7 @@ from ess.planning.prior import load_prior
 from ess.planning.run_plan import run_plan
 from ess.ros.env import require_rclpy
 from ess.ros.stop_signals import StopSignals
-from ess.sim.clouds import PlyWriter
+from ess.sim.clouds import CloudWriter, cloud_path
 from ess.sim.mission_plot import plot_mission
 
 STOP_GRACE_S = 1.0  # after a signal: time for the cancel and the zero Twist to go out
@@ -42,7 +42,7 @@ class _UsedClouds:
     one's stamp goes into the journal (a replay starts there: the clouds before it never
     reached the node)."""
 
-    def __init__(self, node, ply: PlyWriter, journal):
+    def __init__(self, node, ply: CloudWriter, journal):
         self.node, self.ply, self.journal = node, ply, journal
         self.first = True
 
@@ -150,7 +150,7 @@ class RobotMission:
         self.config, self.journal, self.out, self.prior = config, journal, out, prior
         self.prior_path = Path(prior_path)
         self.rng = np.random.default_rng(seed)
-        self.lidar_ply: PlyWriter | None = None
+        self.lidar_cloud: CloudWriter | None = None
         self.controller = None
         self._state = None
         self._scans = 0
@@ -159,7 +159,8 @@ class RobotMission:
 
     def run(self, pk_sps, max_sps, signals: StopSignals, progress: bool) -> str:
         node, config = self.node, self.config
-        self.lidar_ply = PlyWriter(self.out / "lidar.ply", comment="ESS LiDAR clouds used")
+        self.lidar_cloud = CloudWriter(cloud_path(self.out, "lidar", config.output.format),
+                                       comment="ESS LiDAR clouds used")
         start = tuple(node.pose()[:2])
         pk, parts = [], None
         sps = config.planner.sps if pk_sps is None else pk_sps
@@ -185,7 +186,7 @@ class RobotMission:
         again (A, the scan-done service or the fixed scan time): nobody knows whether it
         finished while ESS was down."""
         state = checkpoint.load(self.out, {"journal": self.journal, "robot": None})
-        self.lidar_ply, self.planned = state["lidar_ply"], state["planned"]
+        self.lidar_cloud, self.planned = state["lidar_cloud"], state["planned"]
         self.node.trajectory = state["trajectory"]
         c = self.controller = state["controller"]
         c.robot = self._interfaces(first_cloud_seen=True)
@@ -196,7 +197,7 @@ class RobotMission:
 
     def _interfaces(self, first_cloud_seen: bool = False) -> RobotInterfaces:
         node = self.node
-        lidar = _UsedClouds(node, self.lidar_ply, self.journal)
+        lidar = _UsedClouds(node, self.lidar_cloud, self.journal)
         lidar.first = not first_cloud_seen
         return RobotInterfaces(navigation=self.nav, scanner=node, lidar=lidar,
                                localisation=node, clock=node, operator=node)
@@ -256,7 +257,7 @@ class RobotMission:
         c, node = self.controller, self.node
         write_models(c.phase, self.out)
         state = {"controller": c, "planned": self.planned, "trajectory": node.trajectory,
-                 "lidar_ply": self.lidar_ply, "t": node.now()}
+                 "lidar_cloud": self.lidar_cloud, "t": node.now()}
         checkpoint.save(self.out, {"kind": "ros", "prior": str(self.prior_path.resolve()),
                                    "scans": c.scans, "t": state["t"]},
                         state, {"journal": self.journal, "robot": c.robot})
@@ -308,8 +309,8 @@ class RobotMission:
             node.trajectory.append((node.now(), last[0], last[1], last[3]))
         if self.controller is not None:
             write_models(self.controller.phase, out)
-        if self.lidar_ply is not None:
-            self.lidar_ply.close()
+        if self.lidar_cloud is not None:
+            self.lidar_cloud.close()
         write_trajectory(node.trajectory, out / "trajectory.csv")
         self.journal.close()
         events = read_journal(out / "journal.jsonl")

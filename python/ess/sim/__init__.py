@@ -6,7 +6,7 @@ drives its 2D grid, clouds writes what they measure, mission runs it all (point_
 """
 
 from ess.pointcloud import downsample
-from ess.sim.clouds import NO_OBJECT, PlyWriter
+from ess.sim.clouds import NO_OBJECT, CloudWriter
 from ess.sim.density import estimate_density
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.lidar import LidarModel, LidarScan
@@ -14,4 +14,4 @@ from ess.sim.robot import Drive, Robot
 from ess.sim.tls import TlsModel, TlsScan
 
 __all__ = ["GroundTruth", "NO_OBJECT", "LidarModel", "LidarScan", "TlsModel", "TlsScan", "Robot",
-           "Drive", "PlyWriter", "downsample", "estimate_density"]
+           "Drive", "CloudWriter", "downsample", "estimate_density"]

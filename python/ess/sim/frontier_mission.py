@@ -43,7 +43,7 @@ from ess.keys import centre, coord_to_key, pack_keys, unpack_keys
 from ess.mission_files import write_localisation, write_trajectory
 from ess.planning.frontier import FrontierPlanner
 from ess.pointcloud import downsample
-from ess.sim.clouds import PlyWriter
+from ess.sim.clouds import CloudWriter, cloud_path
 from ess.sim.gathered import VoxelCloud
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.lidar import LidarModel
@@ -65,8 +65,9 @@ class FrontierMission:
         self.lidar = LidarModel(config.lidar)
         self.planner = FrontierPlanner(config, truth.resolution, truth.floor_z)
         self.journal = Journal(self.out / "journal.jsonl")
-        self.lidar_ply = PlyWriter(self.out / "lidar.ply",
-                                   "ESS frontier mission: LiDAR clouds, one point per map voxel")
+        self.lidar_cloud = CloudWriter(cloud_path(self.out, "lidar", config.output.format),
+                                       "ESS frontier mission: LiDAR clouds, one point per map "
+                                       "voxel", progress=progress)
         self.gathered = VoxelCloud(config.frontier.gathered_voxel_m)
         self.trajectory = [(0.0, *self.body.pose)]
         self.localisation: list[tuple] = []  # as SimRobot's: true and believed per cloud
@@ -82,7 +83,7 @@ class FrontierMission:
                                              reported_pose=believed[:3])
         thin, keep = downsample(scan.points, self.truth.resolution, method="first",
                                 return_index=True)
-        self.lidar_ply.append(thin, ids[keep])
+        self.lidar_cloud.append(thin, ids[keep])
         self.gathered.add(scan.points, ids)
         if len(thin):
             self._new_keys.append(pack_keys(coord_to_key(thin, self.truth.resolution)))
@@ -171,10 +172,10 @@ class FrontierMission:
     # --- output ----------------------------------------------------------------------------
     def finish(self) -> None:
         self.planner.model().write(self.out / "dynamic.bt")
-        self.lidar_ply.close()
-        gathered = PlyWriter(self.out / "gathered.ply",
-                             f"ESS frontier mission: LiDAR points, one per "
-                             f"{self.gathered.voxel:g} m voxel")
+        self.lidar_cloud.close()
+        gathered = CloudWriter(cloud_path(self.out, "gathered", self.config.output.format),
+                               f"ESS frontier mission: LiDAR points, one per "
+                               f"{self.gathered.voxel:g} m voxel", progress=self.progress)
         try:
             gathered.append(self.gathered.points, self.gathered.object_ids)
         except BaseException:

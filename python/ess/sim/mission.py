@@ -25,7 +25,7 @@ from ess.journal import Journal, read_journal
 from ess.keys import centre, unpack_keys
 from ess.mission_files import write_localisation, write_models, write_trajectory
 from ess.planning.nbs import NbsPhase
-from ess.sim.clouds import PlyWriter
+from ess.sim.clouds import CloudWriter, cloud_path
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.mission_plot import plot_mission
 from ess.sim.operator_script import JoyEvent, ScriptedOperator
@@ -54,8 +54,12 @@ class SimMission:
         self.rng = np.random.default_rng(seed)
         self.progress = progress
         self.journal = Journal(self.out / "journal.jsonl")
-        self.robot = SimRobot(truth, config, self.rng, PlyWriter(self.out / "tls.ply", scans=True),
-                              PlyWriter(self.out / "lidar.ply"), blockers)
+        out = config.output
+        self.robot = SimRobot(truth, config, self.rng,
+                              CloudWriter(cloud_path(self.out, "tls", out.format), scans=True,
+                                          voxel=out.tls_voxel_m, progress=progress),
+                              CloudWriter(cloud_path(self.out, "lidar", out.format),
+                                          progress=progress), blockers)
         self.robot.journal = self.journal  # the simulator's own events (faults) go in it too
         if joy_events:
             self.robot.operator = ScriptedOperator(joy_events, Teleop(config.teleop),
@@ -156,8 +160,8 @@ class SimMission:
         """The mission's files; ended: it is over (not stopped by an error), so its
         checkpoint goes (an interrupted one keeps it for --resume)."""
         write_models(self.phase, self.out)
-        self.robot.tls_ply.close()
-        self.robot.lidar_ply.close()
+        self.robot.tls_cloud.close()
+        self.robot.lidar_cloud.close()
         trajectory = self.robot.trajectory
         write_trajectory(trajectory, self.out / "trajectory.csv")
         write_localisation(self.robot.localisation, self.out / "localisation.csv")

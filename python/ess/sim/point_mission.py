@@ -47,7 +47,7 @@ from ess.keys import coord_to_key, pack_keys
 from ess.mission_files import write_models, write_trajectory
 from ess.planning.nbs import NbsPhase
 from ess.pointcloud import downsample
-from ess.sim.clouds import PlyWriter
+from ess.sim.clouds import CloudWriter, cloud_path
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.lidar import LidarModel
 from ess.sim.mission import coverage_row, load_checkpoint, run_to_end, save_checkpoint
@@ -74,8 +74,11 @@ class PointMission:
         self.rng = np.random.default_rng(seed)  # the NBS sampling's only randomness
         self.journal = Journal(self.out / "journal.jsonl")
         self.tls_model, self.lidar_model = TlsModel(config.tls), LidarModel(config.lidar)
-        self.tls_ply = PlyWriter(self.out / "tls.ply", scans=True)
-        self.lidar_ply = PlyWriter(self.out / "lidar.ply")
+        out = config.output
+        self.tls_cloud = CloudWriter(cloud_path(self.out, "tls", out.format), scans=True,
+                                     voxel=out.tls_voxel_m, progress=progress)
+        self.lidar_cloud = CloudWriter(cloud_path(self.out, "lidar", out.format),
+                                       progress=progress)
         self.phase = NbsPhase(point_config(config), truth.resolution, truth.floor_z,
                               truth.start_xy, self.rng)
         self.pk = [(float(x), float(y)) for x, y in pk_sps]  # PK SPs not yet scanned
@@ -153,12 +156,12 @@ class PointMission:
         truth, res = self.truth, self.truth.resolution
         lidar = self.lidar_model.scan(truth, (x, y, 0.0), rng=None)
         cloud = downsample(lidar.points, res)  # as the robot mode thins it, once
-        self.lidar_ply.append(cloud)
+        self.lidar_cloud.append(cloud)
         self.lidar_scans += 1
         self.phase.add_cloud(cloud, (*lidar.origin, 0.0))
         z = truth.floor_z + self.config.tls.height_m
         points, ids = self.tls_model.scan(truth, (x, y, z), rng=None)
-        self.tls_ply.append(points, ids, scan=self.scans)
+        self.tls_cloud.append(points, ids, scan=self.scans)
         if len(points):
             self.tls_keys = np.union1d(self.tls_keys, pack_keys(coord_to_key(points, res)))
         self.scans += 1
@@ -194,8 +197,8 @@ class PointMission:
     def finish(self, ended: bool = True) -> None:
         """The mission's files; ended: it is over, so its checkpoint goes."""
         write_models(self.phase, self.out)
-        self.tls_ply.close()
-        self.lidar_ply.close()
+        self.tls_cloud.close()
+        self.lidar_cloud.close()
         write_trajectory(self.trajectory, self.out / "trajectory.csv")
         csv = self.out / "coverage.csv"
         rows = read_rows(csv) if csv.is_file() else []

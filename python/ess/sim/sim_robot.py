@@ -34,7 +34,7 @@ from ess.control.teleop import Teleop
 from ess.keys import coord_to_key, pack_keys
 from ess.planning.grid2d import FREE, OCCUPIED
 from ess.pointcloud import downsample
-from ess.sim.clouds import PlyWriter
+from ess.sim.clouds import CloudWriter
 from ess.sim.faults import Faults
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.lidar import LidarModel
@@ -63,13 +63,13 @@ class SimRobot:
     """Navigation, Scanner, CloudSource, PoseSource, Clock and OperatorInput in one."""
 
     def __init__(self, truth: GroundTruth, config: Config, rng: np.random.Generator,
-                 tls_ply: PlyWriter | None = None, lidar_ply: PlyWriter | None = None,
+                 tls_cloud: CloudWriter | None = None, lidar_cloud: CloudWriter | None = None,
                  blockers: Sequence[Blocker] = ()):
         self.truth, self.config, self.rng = truth, config, rng
         noise = (config.robot.pose_noise_xy_m, math.radians(config.robot.pose_noise_yaw_deg))
         self.body = Robot(truth, config.robot, truth.start_xy, pose_noise=noise, rng=rng)
         self.lidar_model, self.tls_model = LidarModel(config.lidar), TlsModel(config.tls)
-        self.tls_ply, self.lidar_ply = tls_ply, lidar_ply
+        self.tls_cloud, self.lidar_cloud = tls_cloud, lidar_cloud
         self.blockers = list(blockers)
         self.operator = None  # a ScriptedOperator, or None: no pad
         self.tls_keys = np.zeros(0, np.int64)  # sorted packed keys of the TLS points' voxels
@@ -195,8 +195,8 @@ class SimRobot:
         # Points that are not finite pass on, as a driver would send them: the phase drops
         # and counts them.
         thinned = downsample(points, self.truth.resolution)
-        if self.lidar_ply is not None:
-            self.lidar_ply.append(thinned)
+        if self.lidar_cloud is not None:
+            self.lidar_cloud.append(thinned)
         bad = points[~np.isfinite(points).all(axis=1)]
         if bad_cloud:
             n = math.ceil(self.config.faults.bad_points.fraction * len(thinned))
@@ -320,8 +320,8 @@ class SimRobot:
             self._scan_end = math.inf  # and its data never arrive either
             return {"x_true": x, "y_true": y, "points": 0}
         points, ids = self.tls_model.scan(self.truth, (x, y, z), self.rng)
-        if self.tls_ply is not None:
-            self.tls_ply.append(points, ids, scan=self.tls_scans)
+        if self.tls_cloud is not None:
+            self.tls_cloud.append(points, ids, scan=self.tls_scans)
         self.tls_scans += 1
         if len(points):  # the gathered TLS data, as the voxels its points fall in
             keys = pack_keys(coord_to_key(points, self.truth.resolution))

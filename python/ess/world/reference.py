@@ -160,7 +160,7 @@ def _read_body(path: Path) -> np.ndarray:
 
 
 def read_ply(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
-    """Reads a cloud written by write_ply or PlyWriter: (points (N,3) float32, ids (N,) int32)."""
+    """Reads a cloud written by write_ply or CloudWriter: (points (N,3) float32, ids (N,) int32)."""
     body = _read_body(Path(path))
     points = np.stack([body["x"], body["y"], body["z"]], axis=1)
     return points, body["object_id"].astype(np.int32)

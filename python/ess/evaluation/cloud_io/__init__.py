@@ -3,7 +3,8 @@
 `read_cloud` is the only entry point: it picks the reader by the file's suffix and returns a
 `GatheredCloud` in the file's common (world) frame. A scanner's own software (Leica BLK360 /
 Cyclone, FARO Scene, Trimble RealWorks) exports E57 with one pose per scan; LAS/LAZ and PLY
-from CloudCompare or PDAL; PCD from PCL/ROS tools; PLY also from ESS itself (tls.ply).
+from CloudCompare or PDAL; PCD from PCL/ROS tools; LAZ and PLY also from ESS itself (tls.laz,
+tls.ply).
 
 Clouds of 50-300 M points are read chunk by chunk (per E57 scan and CHUNK records, laspy's
 chunk_iterator, PLY memory-mapped) straight into one preallocated float64 array, so the peak
@@ -41,8 +42,10 @@ def read_cloud(path: str | os.PathLike, max_points: int | None = None) -> Gather
     E57: every scan, each moved by its own pose (quaternion + translation) into the file's
     frame; scan = the scan's 0-based position in data3D; points flagged in
     cartesianInvalidState / sphericalInvalidState dropped; spherical-only scans converted.
-    LAS/LAZ: scaled coordinates; scan = 0-based rank of point_source_id among the ids in the
-    file (ids 1,2,5 -> 0,1,2) when any id is nonzero, else None.
+    LAS/LAZ: scaled coordinates; scan = an integer extra dimension `scan` / `scan_index` as
+    given (ESS's tls.laz), else the 0-based rank of point_source_id among the ids in the
+    file (ids 1,2,5 -> 0,1,2) when any id is nonzero, else None; object_id = an integer
+    extra dimension `object_id` when present.
     PCD (ascii, binary, binary_compressed) and PLY (ascii/binary, any element with x,y,z):
     optional per-point `scan`/`scan_index` and `object_id` properties are kept as given.
     Points with a non-finite coordinate are dropped and counted in a warning.

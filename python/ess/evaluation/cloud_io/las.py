@@ -1,5 +1,7 @@
-"""LAS / LAZ (CloudCompare, PDAL) through laspy and lazrs: scaled coordinates, the scan from
-each point's point_source_id."""
+"""LAS / LAZ (CloudCompare, PDAL, ESS's own tls.laz) through laspy and lazrs: scaled
+coordinates; the scan from an extra dimension `scan` (or `scan_index`) when the file has one
+(ESS writes it), else from each point's point_source_id; the object id from an extra
+dimension `object_id` when present."""
 
 from __future__ import annotations
 
@@ -31,8 +33,16 @@ def read_las(path: Path, max_points: int | None) -> GatheredCloud:
                                      "announces (truncated?)", path=path)
             scale, offset = np.asarray(header.scales), np.asarray(header.offsets)
             thin = Thinning(total, max_points)
+            extra = list(header.point_format.extra_dimension_names)
+            scan_dim = next((n for n in common.SCAN_NAMES if n in extra), None)
+            object_dim = common.OBJECT_NAME if common.OBJECT_NAME in extra else None
+            for name in (scan_dim, object_dim):
+                if name is not None and not np.issubdtype(
+                        header.point_format.dimension_by_name(name).dtype, np.integer):
+                    raise InputError(f"extra dimension '{name}' must be an integer", path=path)
             # point_source_id is 16 bit: keep it raw, rank it once all is read
-            gather = Gather(path, thin.want, scan=True, object_id=False, scan_dtype=np.uint16)
+            gather = Gather(path, thin.want, scan=True, object_id=object_dim is not None,
+                            scan_dtype=np.int32 if scan_dim else np.uint16)
 
             def transform(block: np.ndarray) -> None:
                 block *= scale
@@ -42,7 +52,9 @@ def read_las(path: Path, max_points: int | None) -> GatheredCloud:
             for chunk in las.chunk_iterator(common.CHUNK):
                 rec = chunk.array
                 keep = thin.pick(len(rec))
-                gather.add([rec["X"], rec["Y"], rec["Z"]], keep, scan=rec["point_source_id"],
+                gather.add([rec["X"], rec["Y"], rec["Z"]], keep,
+                           scan=rec[scan_dim or "point_source_id"],
+                           object_id=rec[object_dim] if object_dim else None,
                            transform=transform, finite=True)
                 done += len(rec)
     except _LAS_ERRORS as ex:
@@ -51,7 +63,8 @@ def read_las(path: Path, max_points: int | None) -> GatheredCloud:
         raise InputError(f"holds {done} of the {total} points its header announces "
                          "(truncated?)", path=path)
     cloud = gather.finish()
-    cloud.scan = _rank_source_ids(cloud.scan)
+    if scan_dim is None:
+        cloud.scan = _rank_source_ids(cloud.scan)
     return cloud
 
 

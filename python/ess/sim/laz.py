@@ -1,0 +1,147 @@
+"""ESS clouds as LAZ (LAS 1.4, point format 6, compressed by lazrs): what a mission folder
+keeps of its gathered points (tls.laz, lidar.laz, gathered.laz) so that a thesis-density
+mission fits a disk and opens in CloudCompare, PDAL or any LAS tool.
+
+Each point keeps what ESS's PLY rows hold:
+- x, y, z as int32 counts of SCALE_M (0.1 mm) from an offset (the first points' minimum,
+  rounded down to whole metres): every float32 coordinate of a hall (|x| < 2^14 m, float32
+  ulp <= 2 µm there) is kept to within 0.05 mm, far below the TLS's 4 mm noise;
+- an extra int32 dimension `object_id` (row of objects.csv, < 0 shell, NO_OBJECT none);
+- with scans, an extra int32 dimension `scan` (the 0-based TLS scan index, exact) and the
+  same index + 1 as LAS point_source_id (what PDAL filters and LAS viewers show by default;
+  0 there means "not set", so index 0 is stored as 1). CloudCompare shows both extra
+  dimensions as scalar fields.
+Writing and reading go chunk by chunk (CHUNK points), so the memory stays bounded whatever
+the cloud's size. The LAS header's creation date is the day of writing (the LAS standard's
+field), so two LAZ files of the same points differ in those 4 header bytes across days.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+import laspy
+import lazrs
+import numpy as np
+from tqdm import tqdm
+
+from ess.errors import InputError
+
+SCALE_M = 1e-4  # 0.1 mm: below the float32 precision the PLY rows had at 1-2 km, and
+#   the int32 range then spans ±214 km around the offset (any hall)
+CHUNK = 1 << 20  # points per chunk: ~40 MB of temporaries at most
+POINT_FORMAT = 6  # LAS 1.4's base format: layered LAZ (each field compressed apart, so the
+#   constant fields cost nothing and a reader may skip fields), point_source_id, extra bytes
+OBJECT_DIM, SCAN_DIM = "object_id", "scan"
+_INT32 = np.iinfo(np.int32)
+_ERRORS = (laspy.errors.LaspyException, lazrs.LazrsError, ValueError, EOFError, OSError)
+
+
+def _header(offset: np.ndarray, scans: bool, comment: str) -> laspy.LasHeader:
+    header = laspy.LasHeader(version="1.4", point_format=POINT_FORMAT)
+    dims = [laspy.ExtraBytesParams(OBJECT_DIM, np.int32, "objects.csv row, <0 shell")]
+    if scans:
+        dims.append(laspy.ExtraBytesParams(SCAN_DIM, np.int32, "0-based TLS scan index"))
+    header.add_extra_dims(dims)
+    header.scales = np.full(3, SCALE_M)
+    header.offsets = offset
+    header.system_identifier = "ESS"
+    header.generating_software = "ESS (Exploration by Static Scans)"
+    header.vlrs.append(laspy.VLR("ESS", 1, comment[:32], comment.encode("utf-8")))
+    return header
+
+
+def quantise(xyz: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """(N, 3) coordinates as LAS int32 counts of SCALE_M from `offset` (nearest count)."""
+    counts = np.rint((np.asarray(xyz, np.float64) - offset) / SCALE_M)
+    if len(counts) and (counts.min() < _INT32.min or counts.max() > _INT32.max):
+        raise ValueError(f"points farther than {_INT32.max * SCALE_M:.0f} m from the LAZ "
+                         f"offset {offset.tolist()}")
+    return counts.astype(np.int32)
+
+
+def write_laz(path: str | os.PathLike, rows: np.ndarray, comment: str,
+              progress: bool = True) -> int:
+    """Writes the structured rows (fields x, y, z, object_id[, scan]; e.g. a memory-mapped
+    PLY body) to the LAZ file `path` chunk by chunk; returns the points written. The caller
+    makes it atomic (write a hidden name, rename)."""
+    scans = SCAN_DIM in rows.dtype.names
+    first = rows[:CHUNK]
+    offset = (np.floor(np.min(np.stack([first["x"], first["y"], first["z"]], 1), axis=0))
+              if len(first) else np.zeros(3))
+    header = _header(offset.astype(np.float64), scans, comment)
+    bar = tqdm(total=len(rows), desc=f"{Path(path).name} (LAZ)", unit="pt", unit_scale=True,
+               leave=False, disable=not progress or len(rows) < 4 * CHUNK)
+    with laspy.open(path, mode="w", header=header, do_compress=True,
+                    laz_backend=laspy.LazBackend.LazrsParallel) as out:
+        for start in range(0, len(rows), CHUNK):
+            chunk = rows[start:start + CHUNK]
+            rec = laspy.ScaleAwarePointRecord.zeros(len(chunk), header=header)
+            xyz = quantise(np.stack([chunk["x"], chunk["y"], chunk["z"]], 1), offset)
+            rec.X, rec.Y, rec.Z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+            rec[OBJECT_DIM] = chunk["object_id"]
+            if scans:
+                rec[SCAN_DIM] = chunk["scan"]
+                rec.point_source_id = np.clip(chunk["scan"].astype(np.int64) + 1, 0, 65535)
+            out.write_points(rec)
+            bar.update(len(chunk))
+    bar.close()
+    return len(rows)
+
+
+def iter_laz(path: str | os.PathLike) -> Iterator[tuple[np.ndarray, np.ndarray | None,
+                                                      np.ndarray | None]]:
+    """(xyz (m,3) float64, object_id (m,) int32 or None, scan (m,) int32 or None) per chunk
+    of a LAZ/LAS file; InputError naming the file when it is unreadable."""
+    path = Path(path)
+    try:
+        with laspy.open(path, laz_backend=laspy.LazBackend.LazrsParallel) as las:
+            names = set(las.header.point_format.extra_dimension_names)
+            done = 0
+            for chunk in las.chunk_iterator(CHUNK):
+                xyz = np.stack([chunk.x, chunk.y, chunk.z], axis=1)
+                ids = np.asarray(chunk[OBJECT_DIM], np.int32) if OBJECT_DIM in names else None
+                scan = np.asarray(chunk[SCAN_DIM], np.int32) if SCAN_DIM in names else None
+                done += len(xyz)
+                yield xyz, ids, scan
+            if done != las.header.point_count:
+                raise InputError(f"holds {done} of the {las.header.point_count} points its "
+                                 "header announces (truncated?)", path=path)
+    except _ERRORS as ex:
+        raise InputError(f"corrupt or truncated LAZ file ({str(ex).strip() or type(ex).__name__})",
+                         path=path) from None
+
+
+def point_count(path: str | os.PathLike) -> int:
+    """The points a LAS/LAZ file's header announces."""
+    try:
+        with laspy.open(path) as las:
+            return int(las.header.point_count)
+    except _ERRORS as ex:
+        raise InputError(f"corrupt LAZ file ({ex})", path=path) from None
+
+
+def read_laz(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """(points (N,3) float32, object ids (N,) int32, scan (N,) int32 or None) of an ESS
+    LAZ cloud, read into preallocated arrays (peak: the result plus one chunk). A LAS file
+    without an object_id dimension gets NO_OBJECT ids."""
+    from ess.sim.clouds import NO_OBJECT
+
+    n = point_count(path)
+    points = np.empty((n, 3), np.float32)
+    ids = np.full(n, NO_OBJECT, np.int32)
+    scan = None
+    at = 0
+    for xyz, cid, cscan in iter_laz(path):
+        m = len(xyz)
+        points[at:at + m] = xyz
+        if cid is not None:
+            ids[at:at + m] = cid
+        if cscan is not None:
+            if scan is None:
+                scan = np.empty(n, np.int32)
+            scan[at:at + m] = cscan
+        at += m
+    return points, ids, scan
