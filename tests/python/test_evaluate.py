@@ -107,7 +107,7 @@ def test_density_similarity_and_after_k(evaluated):
 
 def test_the_real_case_a_registered_cloud_against_the_twin(scene, tmp_path, capsys):
     twin, _, mission = scene
-    code = main(["evaluate", "--cloud", str(mission / "tls.ply"), "--twin", str(twin),
+    code = main(["evaluate", "--cloud", str(mission / "tls.laz"), "--twin", str(twin),
                  "-o", str(tmp_path / "e")])
     assert code == 0
     result = json.loads((tmp_path / "e" / "evaluation.json").read_text())

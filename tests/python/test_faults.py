@@ -10,10 +10,10 @@ from ess.errors import InputError
 from ess.evaluation.localisation import read_localisation
 from ess.journal import read_journal
 from ess.resources import config_path
+from ess.sim.clouds import read_cloud_file
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.mission import SimMission
 from ess.sim.sim_robot import SimRobot
-from ess.world.reference import read_scans_ply
 
 # Coarse sensors and few candidates: the faults are under test, not the coverage.
 FAST = {"planner.candidate_step_m": 1.0, "planner.candidate_offset_m": 0.5,
@@ -211,7 +211,7 @@ def test_a_scan_that_never_finishes_times_out_and_the_mission_goes_on(truth, tmp
     assert run.has("SCANNING", "READY_TO_MOVE", "scan timeout: no end and no A after 900 s")
     assert run.reason == "reached 3 scanning positions" and len(run.scans) == 3
     assert run.scans[1]["points"] == 0  # the hung scan's data never came
-    _, _, scan_of_point = read_scans_ply(run.folder / "tls.ply")
+    _, _, scan_of_point = read_cloud_file(run.folder / "tls.laz")
     assert set(np.unique(scan_of_point)) == {0, 2}
     assert run.ended_cleanly()
 

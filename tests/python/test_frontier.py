@@ -22,9 +22,9 @@ from ess.planning.frontier import (
     navigation_grids,
 )
 from ess.planning.grid2d import FREE, OCCUPIED, UNKNOWN, Grid2D
+from ess.sim.clouds import find_cloud, read_cloud_file
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.simulate import simulate
-from ess.world.reference import read_ply
 from ess.world.truth import load_truth
 
 # A LiDAR of 1/16 the rays: the missions run in seconds, the rule is the same.
@@ -139,7 +139,7 @@ def test_planner_stops_on_the_time_budget_and_after_failures(room):
 
 # --- whole missions --------------------------------------------------------------------------
 FILES = ("config.yaml", "journal.jsonl", "dynamic.bt", "trajectory.csv", "coverage.csv",
-         "coverage.png", "mission.png", "lidar.ply", "gathered.ply", "localisation.csv")
+         "coverage.png", "mission.png", "lidar.laz", "gathered.laz", "localisation.csv")
 
 
 def test_mission_explores_and_writes_its_folder(halves, tmp_path):
@@ -147,7 +147,7 @@ def test_mission_explores_and_writes_its_folder(halves, tmp_path):
     reason = simulate(halves, out, config(), None, seed=0, progress=False)
     for name in FILES:
         assert (out / name).stat().st_size > 0, name
-    assert not (out / "tls.ply").exists()  # no static scans in the baseline
+    assert find_cloud(out, "tls") is None  # no static scans in the baseline
     events = read_journal(out / "journal.jsonl")
     assert events[0]["event"] == "start" and events[-1]["event"] == "stop"
     assert events[-1]["reason"] == reason == "no frontier left"
@@ -163,16 +163,16 @@ def test_mission_explores_and_writes_its_folder(halves, tmp_path):
     # The LiDAR map grows from what the start shows to most of the hall's surfaces.
     assert rows[-1].S_static > rows[0].S_static + 0.15
     assert rows[-1].SM_tls > rows[0].SM_tls + 0.15
-    # gathered.ply: thinned to 2 cm, with object ids, its own S_M as the coverage row says.
+    # gathered.laz: thinned to 2 cm, with object ids, its own S_M as the coverage row says.
     truth = load_truth(halves / "truth.npz")
-    points, ids = read_ply(out / "gathered.ply")
-    lidar, _ = read_ply(out / "lidar.ply")
+    points, ids, _ = read_cloud_file(out / "gathered.laz")
+    lidar, _, _ = read_cloud_file(out / "lidar.laz")
     assert len(points) > len(lidar) > 10_000
     loc = read_localisation(out / "localisation.csv")  # one row per cloud, in time order
     assert len(loc.t) >= 10 and (np.diff(loc.t) >= 0).all() and np.abs(loc.error).max() == 0
     # ess evaluate scores the baseline by its gathered cloud, as it scores an ESS mission
     result = evaluate_mission(out, halves, progress=False)
-    assert result["gathered"]["file"] == "gathered.ply" and result["gathered"]["scans"] == 0
+    assert result["gathered"]["file"] == "gathered.laz" and result["gathered"]["scans"] == 0
     assert result["similarity"]["gathered"]["S_M"] == pytest.approx(rows[-1].SM_tls, abs=2e-3)
     assert result["density"]["objects"]["p50"] < 0.2  # the LiDAR saw the objects
     assert (out / "evaluation" / "objects.csv").is_file()
@@ -221,7 +221,7 @@ def test_cli_simulate_planner_frontier(room, tmp_path, capsys):
     assert main(["simulate", str(room), "-o", str(out), "--planner", "frontier",
                  "--config", str(cfg)]) == 0
     text = capsys.readouterr().out
-    assert "mission stopped: no frontier left" in text and "gathered.ply" in text
+    assert "mission stopped: no frontier left" in text and "gathered.laz" in text
     assert not (out / "plan").exists()  # no PK plan for the baseline
     assert read_journal(out / "journal.jsonl")[0]["planner"] == "frontier"
     assert "planner: frontier" in (out / "config.yaml").read_text()

@@ -34,8 +34,8 @@ def test_mission_writes_the_mission_folder(hall, tmp_path):
     out = tmp_path / "m"
     reason = simulate(hall, out, config(**{"planner.sps": 3, "nbs.max_sps": 5}), None, seed=1,
                       progress=False)
-    for name in ("config.yaml", "journal.jsonl", "static.bt", "dynamic.bt", "tls.ply",
-                 "lidar.ply", "trajectory.csv", "coverage.csv", "coverage.png", "mission.png",
+    for name in ("config.yaml", "journal.jsonl", "static.bt", "dynamic.bt", "tls.laz",
+                 "lidar.laz", "trajectory.csv", "coverage.csv", "coverage.png", "mission.png",
                  "plan/plan.yaml"):
         assert (out / name).stat().st_size > 0, name
     events = read_journal(out / "journal.jsonl")

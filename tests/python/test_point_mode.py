@@ -10,12 +10,12 @@ from ess.errors import InputError
 from ess.evaluation.coverage import HEADER, HEADER_NO_DYNAMIC, plot_coverage, read_rows
 from ess.evaluation.similarity import compare_points
 from ess.journal import read_journal
+from ess.sim.clouds import read_cloud_file
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.lidar import LidarModel
 from ess.sim.sim_robot import Blocker
 from ess.sim.simulate import simulate
 from ess.sim.tls import TlsModel
-from ess.world.reference import read_ply, read_scans_ply
 
 FAST = {"planner.candidate_step_m": 1.0, "planner.candidate_offset_m": 0.5,
         "robot.inflation_radius_m": 0.4, "tls": "BLK360-0.11", "nbs.candidates": 20,
@@ -28,7 +28,7 @@ def config(**extra):
 
 
 def ply_points(path) -> np.ndarray:
-    points = read_ply(path)[0]
+    points = read_cloud_file(path)[0]
     return np.asarray(points, np.float64).reshape(-1, 3)
 
 
@@ -99,21 +99,24 @@ def test_one_lidar_cloud_per_scan(point_run):
     stop = read_journal(out / "journal.jsonl")[-1]
     assert stop["clouds"] == stop["lidar_scans"] == len(calls["lidar"]) == len(scans)
     assert [e["clouds"] for e in scans] == list(range(1, len(scans) + 1))
-    assert len(ply_points(out / "lidar.ply")) == sum(e["lidar_points"] for e in scans)
+    assert len(ply_points(out / "lidar.laz")) == sum(e["lidar_points"] for e in scans)
 
 
 def test_tls_points_carry_their_scan_and_object(point_run):
     out, _, _ = point_run
-    _, ids, scan = read_scans_ply(out / "tls.ply")
-    counts = np.bincount(scan)
-    assert counts.tolist() == [e["points"] for e in scans_of(out)]  # scan k's points, in order
+    _, ids, scan = read_cloud_file(out / "tls.laz")
+    assert (np.diff(scan) >= 0).all()  # scan k's points, in order
+    counts = np.bincount(scan, minlength=len(scans_of(out)))
+    # output.tls_voxel_m (5 mm) drops only points closer than that, rare at 50 points/m²
+    measured = np.array([e["points"] for e in scans_of(out)])
+    assert (counts <= measured).all() and counts.sum() >= 0.99 * measured.sum()
     assert (ids >= 0).any()  # reference ids: which object each point lies on
 
 
 def test_mission_folder_and_both_scanners_scores(point_run, small_world):
     out, _, _ = point_run
-    for name in ("config.yaml", "journal.jsonl", "static.bt", "dynamic.bt", "tls.ply",
-                 "lidar.ply", "trajectory.csv", "coverage.csv", "coverage.png", "mission.png"):
+    for name in ("config.yaml", "journal.jsonl", "static.bt", "dynamic.bt", "tls.laz",
+                 "lidar.laz", "trajectory.csv", "coverage.csv", "coverage.png", "mission.png"):
         assert (out / name).stat().st_size > 0, name
     assert (out / "coverage.csv").read_text().splitlines()[0].split(",") == HEADER
     rows = read_rows(out / "coverage.csv")
@@ -123,7 +126,7 @@ def test_mission_folder_and_both_scanners_scores(point_run, small_world):
     assert all(math.isfinite(r.S_dynamic) for r in rows)
     # No scanner uncertainty, perfect alignment: every TLS point is in an occupied voxel.
     truth = GroundTruth.load(small_world).truth
-    tls = compare_points(ply_points(out / "tls.ply"), truth)
+    tls = compare_points(ply_points(out / "tls.laz"), truth)
     assert tls.Mf == 0 and tls.Ho > 1000
     assert rows[-1].SM_tls == pytest.approx(tls.S_M, abs=1e-9)
 
@@ -141,7 +144,7 @@ def test_point_robot_scores_at_least_the_robot_for_the_same_pk_sps(point_run, sm
     assert (robot / "plan" / "plan.csv").read_text() == (out / "plan" / "plan.csv").read_text()
     assert point_rows[1].SM_tls >= robot_rows[1].SM_tls - 0.01
     truth = GroundTruth.load(small_world).truth
-    assert compare_points(ply_points(robot / "tls.ply"), truth).Mf > 0  # noise: some miss
+    assert compare_points(ply_points(robot / "tls.laz"), truth).Mf > 0  # noise: some miss
     assert math.isfinite(robot_rows[-1].SM_dynamic)  # the robot mode scores the LiDAR too
 
 

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from ess.checkpoint import CHECKPOINT
 from ess.journal import KILL_AFTER_EVENT, Journal, read_journal
-from ess.sim.clouds import CloudWriter
+from ess.sim.clouds import NO_OBJECT, CloudWriter, read_cloud_file
 from ess.world.reference import read_scans_ply
 
 # A small, fast mission: 3 PK + 3 NBS scans with a coarse LiDAR.
@@ -26,8 +26,9 @@ lidar: {h_step_deg: 1.0, v_step_deg: 1.4}
 nbs: {candidates: 20, min_candidates: 5, neighbourhood_m: 8.0, gain_step_deg: 2.0,
       gain_threshold: 50, max_sps: 6, lidar_spacing_m: 1.5}
 """
-SAME_FILES = ["coverage.csv", "tls.ply", "lidar.ply", "static.bt", "dynamic.bt",
+SAME_FILES = ["coverage.csv", "tls.laz", "lidar.laz", "static.bt", "dynamic.bt",
               "trajectory.csv", "localisation.csv"]
+LAS_DATE = slice(90, 94)  # the LAS header's creation day and year: the day it was written
 WALL_CLOCK = {"compute_s"}  # the only journal field that is not simulated
 
 
@@ -42,6 +43,14 @@ def ess(*argv, kill_after: str | None = None) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "ess.cli", *map(str, argv)], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+
+
+def same_file(a: Path, b: Path) -> bool:
+    """Byte for byte; a LAZ file but for its creation date (a mission may cross midnight)."""
+    x, y = bytearray(a.read_bytes()), bytearray(b.read_bytes())
+    if a.suffix == ".laz":
+        x[LAS_DATE] = y[LAS_DATE] = b"\0" * 4
+    return x == y
 
 
 def events(folder: Path) -> list[dict]:
@@ -130,7 +139,7 @@ def test_killed_everywhere_resumes_to_the_same_mission(small_world, setup):
     assert [e["scans"] for e in resumed] == sorted({e["scans"] for e in resumed})
     assert events(out) == reference
     for name in SAME_FILES:
-        assert (out / name).read_bytes() == (ref / name).read_bytes(), name
+        assert same_file(out / name, ref / name), name
     # Nothing half-written or left over: no checkpoint of a finished mission, no partials.
     assert sorted(p.name for p in out.iterdir()) == sorted(p.name for p in ref.iterdir())
 
@@ -149,8 +158,8 @@ def test_point_mission_resumes(small_world, tmp_path):
     proc = ess("simulate", "--resume", out)
     assert proc.wait(600) == 0, proc.stderr.read()
     assert events(out) == reference
-    for name in ("coverage.csv", "tls.ply", "static.bt", "dynamic.bt"):
-        assert (out / name).read_bytes() == (ref / name).read_bytes(), name
+    for name in ("coverage.csv", "tls.laz", "static.bt", "dynamic.bt"):
+        assert same_file(out / name, ref / name), name
 
 
 def test_resume_refuses_what_it_cannot_go_on_with(setup, tmp_path):
@@ -204,3 +213,33 @@ def test_ply_reopen_cuts_back_and_takes_back_a_closed_cloud(tmp_path):
     assert np.allclose(points[:5], 1.0) and np.allclose(points[5:], 3.0)
     assert scan.tolist() == [0] * 5 + [1] * 2
     assert not list(tmp_path.glob(".*partial"))
+
+
+def test_laz_reopen_takes_back_a_closed_cloud_to_the_same_file(tmp_path):
+    """A LAZ put into place is decoded back into the journal (within its 0.1 mm) and the
+    resumed writer's LAZ is the uninterrupted one's, byte for byte but the date."""
+    rng = np.random.default_rng(3)
+    first, later = rng.uniform(-20, 40, (5000, 3)), rng.uniform(-20, 40, (3000, 3))
+    ids = rng.integers(-3, 50, 5000)
+
+    def write(path, stop_after_first: bool):
+        writer = CloudWriter(path, scans=True, voxel=0.005)
+        writer.append(first, ids, scan=0)
+        if stop_after_first:
+            state = writer.sync()
+            writer.append(np.full((7, 3), 2.0), scan=1)  # after the checkpoint: dropped
+            writer.close()
+            writer = CloudWriter.reopen(path, *state)
+        writer.append(later, scan=1)
+        writer.close()
+
+    write(tmp_path / "a" / "tls.laz", False)
+    write(tmp_path / "b" / "tls.laz", True)
+    assert same_file(tmp_path / "a" / "tls.laz", tmp_path / "b" / "tls.laz")
+    points, got_ids, scan = read_cloud_file(tmp_path / "b" / "tls.laz")
+    assert scan.tolist() == [0] * 5000 + [1] * 3000  # 5 mm voxels: nothing to thin here
+    # half a count (0.05 mm) from the float32 rows, plus float32's rounding of the result
+    stored = np.r_[first, later].astype(np.float32).astype(np.float64)
+    assert np.abs(points - stored).max() <= 5e-5 + 4e-6
+    assert (got_ids[:5000] == ids).all() and (got_ids[5000:] == NO_OBJECT).all()
+    assert [p.name for p in (tmp_path / "b").iterdir()] == ["tls.laz"]

@@ -182,7 +182,7 @@ def test_mission_over_dds_completes_and_replays_to_the_same_model(ros, small_wor
                  robot_args=["--record", ros.dir / "node_bag", "--storage", "sqlite3"])
     folder = ros.dir / "m"
     for name in ("config.yaml", "journal.jsonl", "plan/plan.yaml", "plan/plan.png",
-                 "static.bt", "dynamic.bt", "trajectory.csv", "lidar.ply", "mission.png"):
+                 "static.bt", "dynamic.bt", "trajectory.csv", "lidar.laz", "mission.png"):
         assert (folder / name).is_file(), name
     scans = [e for e in events if e["event"] == "scan"]
     assert [s["phase"] for s in scans] == ["PK", "PK", "PK", "NBS", "NBS"]
@@ -278,7 +278,7 @@ def test_services_then_sigterm_stops_the_robot_and_keeps_the_journal(ros, small_
     events = read_journal(journal)
     assert events[-1]["event"] == "stop" and events[-1]["reason"] == "stopped by SIGTERM"
     assert len(journal.read_text().splitlines()) == len(events)  # no line cut off
-    for name in ("dynamic.bt", "static.bt", "trajectory.csv", "lidar.ply", "mission.png"):
+    for name in ("dynamic.bt", "static.bt", "trajectory.csv", "lidar.laz", "mission.png"):
         assert (ros.dir / "m" / name).is_file(), name
     assert "Traceback" not in ros.log("robot")
 
@@ -313,7 +313,7 @@ def test_robot_killed_mid_mission_resumes_from_its_last_scan(ros, small_world):
     assert before == [1, 2] and after == [3, 4, 5]  # nothing scanned twice, none missing
     assert events[-1]["event"] == "stop" and events[-1]["reason"] == "reached 5 scanning positions"
     assert events[resumed + 1]["t"] >= events[resumed]["t"]  # the mission clock goes on
-    for name in ("static.bt", "dynamic.bt", "lidar.ply", "trajectory.csv", "mission.png"):
+    for name in ("static.bt", "dynamic.bt", "lidar.laz", "trajectory.csv", "mission.png"):
         assert (folder / name).is_file(), name
     assert not (folder / "checkpoint.pkl").exists()  # over: nothing left to resume
     assert not list(folder.glob(".*partial"))

@@ -11,7 +11,7 @@ from ess.config import load_config
 from ess.errors import InputError
 from ess.keys import KEY_OFFSET
 from ess.maps import OccupancyMap
-from ess.sim import NO_OBJECT, GroundTruth, LidarModel, CloudWriter, TlsModel, downsample
+from ess.sim import NO_OBJECT, CloudWriter, GroundTruth, LidarModel, TlsModel, downsample
 from ess.sim.lidar import range_sigma
 from ess.world.build import build_world
 from ess.world.reference import read_ply

@@ -3,9 +3,12 @@ keeps of its gathered points (tls.laz, lidar.laz, gathered.laz) so that a thesis
 mission fits a disk and opens in CloudCompare, PDAL or any LAS tool.
 
 Each point keeps what ESS's PLY rows hold:
-- x, y, z as int32 counts of SCALE_M (0.1 mm) from an offset (the first points' minimum,
-  rounded down to whole metres): every float32 coordinate of a hall (|x| < 2^14 m, float32
-  ulp <= 2 µm there) is kept to within 0.05 mm, far below the TLS's 4 mm noise;
+- x, y, z as int32 counts of SCALE_M (0.1 mm): each coordinate becomes the centre of the
+  0.1 mm cell it lies in (see `quantise`), so it moves by at most 0.05 mm (the TLS's noise is
+  4 mm) and never crosses a voxel face of any resolution that is a multiple of 0.1 mm: a
+  point keeps its OctoMap key (ess.keys), also a point lying exactly on a face, which the
+  reference cloud has many of. Valid for coordinates within ±1 km of the origin (float32's
+  ulp stays far below the 0.05 mm margin there; halls are < 200 m);
 - an extra int32 dimension `object_id` (row of objects.csv, < 0 shell, NO_OBJECT none);
 - with scans, an extra int32 dimension `scan` (the 0-based TLS scan index, exact) and the
   same index + 1 as LAS point_source_id (what PDAL filters and LAS viewers show by default;
@@ -29,8 +32,9 @@ from tqdm import tqdm
 
 from ess.errors import InputError
 
-SCALE_M = 1e-4  # 0.1 mm: below the float32 precision the PLY rows had at 1-2 km, and
-#   the int32 range then spans ±214 km around the offset (any hall)
+SCALE_M = 1e-4  # 0.1 mm: 40 times finer than the TLS's noise; int32 counts of it span
+#   ±214 km around the offset (any hall)
+_PER_M = 10_000.0  # 1 / SCALE_M, exact: counts are floor(coord * _PER_M), as keys multiply
 CHUNK = 1 << 20  # points per chunk: ~40 MB of temporaries at most
 POINT_FORMAT = 6  # LAS 1.4's base format: layered LAZ (each field compressed apart, so the
 #   constant fields cost nothing and a reader may skip fields), point_source_id, extra bytes
@@ -48,17 +52,26 @@ def _header(offset: np.ndarray, scans: bool, comment: str) -> laspy.LasHeader:
     header.scales = np.full(3, SCALE_M)
     header.offsets = offset
     header.system_identifier = "ESS"
-    header.generating_software = "ESS (Exploration by Static Scans)"
+    header.generating_software = "ESS Exploration by Static Scans"
     header.vlrs.append(laspy.VLR("ESS", 1, comment[:32], comment.encode("utf-8")))
     return header
 
 
-def quantise(xyz: np.ndarray, offset: np.ndarray) -> np.ndarray:
-    """(N, 3) coordinates as LAS int32 counts of SCALE_M from `offset` (nearest count)."""
-    counts = np.rint((np.asarray(xyz, np.float64) - offset) / SCALE_M)
+def offset_for(metres: np.ndarray) -> np.ndarray:
+    """The LAS offset of a cloud whose counts start at the whole metres `metres`: half a
+    count above them, so count k stands for the centre of the cell [k, k + 1) · SCALE_M."""
+    return np.asarray(metres, np.float64) + SCALE_M / 2
+
+
+def quantise(xyz: np.ndarray, metres: np.ndarray) -> np.ndarray:
+    """(N, 3) coordinates as LAS int32 counts: the 0.1 mm cell each lies in, counted from the
+    whole metres `metres` (the LAS offset is offset_for(metres)). floor, as OctoMap's
+    coordToKey, and by the exact factor 10^4: a float32 coordinate is never within rounding
+    error of a cell edge unless exactly on it, so cell and voxel faces agree bit for bit."""
+    counts = np.floor((np.asarray(xyz, np.float64) - metres) * _PER_M)
     if len(counts) and (counts.min() < _INT32.min or counts.max() > _INT32.max):
         raise ValueError(f"points farther than {_INT32.max * SCALE_M:.0f} m from the LAZ "
-                         f"offset {offset.tolist()}")
+                         f"offset {metres.tolist()}")
     return counts.astype(np.int32)
 
 
@@ -69,9 +82,9 @@ def write_laz(path: str | os.PathLike, rows: np.ndarray, comment: str,
     makes it atomic (write a hidden name, rename)."""
     scans = SCAN_DIM in rows.dtype.names
     first = rows[:CHUNK]
-    offset = (np.floor(np.min(np.stack([first["x"], first["y"], first["z"]], 1), axis=0))
-              if len(first) else np.zeros(3))
-    header = _header(offset.astype(np.float64), scans, comment)
+    metres = (np.floor(np.min(np.stack([first["x"], first["y"], first["z"]], 1), axis=0))
+              if len(first) else np.zeros(3)).astype(np.float64)  # the first points' minimum
+    header = _header(offset_for(metres), scans, comment)
     bar = tqdm(total=len(rows), desc=f"{Path(path).name} (LAZ)", unit="pt", unit_scale=True,
                leave=False, disable=not progress or len(rows) < 4 * CHUNK)
     with laspy.open(path, mode="w", header=header, do_compress=True,
@@ -79,7 +92,7 @@ def write_laz(path: str | os.PathLike, rows: np.ndarray, comment: str,
         for start in range(0, len(rows), CHUNK):
             chunk = rows[start:start + CHUNK]
             rec = laspy.ScaleAwarePointRecord.zeros(len(chunk), header=header)
-            xyz = quantise(np.stack([chunk["x"], chunk["y"], chunk["z"]], 1), offset)
+            xyz = quantise(np.stack([chunk["x"], chunk["y"], chunk["z"]], 1), metres)
             rec.X, rec.Y, rec.Z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
             rec[OBJECT_DIM] = chunk["object_id"]
             if scans:
