@@ -66,9 +66,11 @@ def offset_for(metres: np.ndarray) -> np.ndarray:
 def quantise(xyz: np.ndarray, metres: np.ndarray) -> np.ndarray:
     """(N, 3) coordinates as LAS int32 counts: the 0.1 mm cell each lies in, counted from the
     whole metres `metres` (the LAS offset is offset_for(metres)). floor, as OctoMap's
-    coordToKey, and by the exact factor 10^4: a float32 coordinate is never within rounding
-    error of a cell edge unless exactly on it, so cell and voxel faces agree bit for bit."""
-    counts = np.floor((np.asarray(xyz, np.float64) - metres) * _PER_M)
+    coordToKey, of coord · 10^4: for a float32 coordinate that product is exact in float64
+    (24 + 14 bits), so cell faces and voxel faces (multiples of 0.1 mm) agree bit for bit,
+    also for a point an ulp beside a face at 0."""
+    cells = np.floor(np.asarray(xyz, np.float64) * _PER_M)
+    counts = cells - np.rint(np.asarray(metres, np.float64) * _PER_M)
     if len(counts) and (counts.min() < _INT32.min or counts.max() > _INT32.max):
         raise ValueError(f"points farther than {_INT32.max * SCALE_M:.0f} m from the LAZ "
                          f"offset {metres.tolist()}")
