@@ -160,7 +160,7 @@ check "ess simulate (3 PK + 2 NBS scans)" by_hand sh -c 'ess simulate /tmp/ess-c
     --config /tmp/ess-check/config.yaml -o /tmp/ess-check/sim >/tmp/ess-check/sim.log 2>&1'
 tr '\r' '\n' <"$W/sim.log" | grep "mission stopped"
 check "ess simulate wrote its mission folder" test -s "$W/sim/journal.jsonl" -a -s "$W/sim/static.bt" \
-    -a -s "$W/sim/tls.ply" -a -s "$W/sim/coverage.png"
+    -a -s "$W/sim/tls.laz" -a -s "$W/sim/coverage.png"
 
 # --- the launcher: a mission over ROS 2 -----------------------------------------------------
 log "ess-robot-launch with a test /etc/ess against ess sim-robot (ROS 2, loopback)"
@@ -191,8 +191,8 @@ check "the mission folder is under /var/lib/ess/missions" test -n "$mission" -a 
 journal=$RUN$mission/journal.jsonl
 check "the journal's last line: stop, reached 5 scanning positions" \
     grep -q '"event": *"stop".*reached 5 scanning positions' <(tail -n 1 "$journal" 2>/dev/null)
-check "the mission wrote static.bt, dynamic.bt, lidar.ply, trajectory.csv, mission.png" \
-    test -s "$RUN$mission/static.bt" -a -s "$RUN$mission/dynamic.bt" -a -s "$RUN$mission/lidar.ply" \
+check "the mission wrote static.bt, dynamic.bt, lidar.laz, trajectory.csv, mission.png" \
+    test -s "$RUN$mission/static.bt" -a -s "$RUN$mission/dynamic.bt" -a -s "$RUN$mission/lidar.laz" \
     -a -s "$RUN$mission/trajectory.csv" -a -s "$RUN$mission/mission.png"
 check "ROS 2 logs in /var/log/ess/ros" test -n "$(ls -A "$RUN/var/log/ess/ros" 2>/dev/null)"
 wait "${BG[@]}" 2>/dev/null

@@ -261,7 +261,7 @@ class FrontierConfig:
     goal_tolerance_m: float = _rule(ge=0)  # frontier cells this near a dead goal are skipped
     min_progress_cells: int = _rule(ge=0)  # a goal reached with fewer new known cells: dead
     max_failures: int = _rule(ge=1)  # goals failed in a row before the mission stops
-    gathered_voxel_m: float = _rule(gt=0)  # gathered.ply: one point per voxel of this edge
+    gathered_voxel_m: float = _rule(gt=0)  # gathered.laz: one point per voxel of this edge
     volumetric: bool  # 3D frontiers once the 2D ones are done, until the budget is spent
     min_cluster_voxels: int = _rule(ge=1)  # smaller 3D frontier clusters are noise
     view_band_m: float = _rule(gt=0)  # viewpoints up to this far beyond the least distance

@@ -5,8 +5,9 @@ plans the PK phase from where the robot stands, then runs the controller (ess.co
 the NBS phase (ess.planning.nbs) with the node's interfaces (ess.ros.node, ess.ros.navigation)
 until the experiment is over and the robot stands at the start, or a signal stops it. It
 writes the mission folder of `ess simulate`: config.yaml, journal.jsonl, plan/, static.bt,
-dynamic.bt, trajectory.csv (believed poses), lidar.ply (the clouds used) and mission.png.
-There is no tls.ply: the TLS's data stay on the scanner (no link to it, as in the thesis).
+dynamic.bt, trajectory.csv (believed poses), lidar.laz (the clouds used; .ply with
+output.format ply) and mission.png.
+There is no tls.laz: the TLS's data stay on the scanner (no link to it, as in the thesis).
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ STOP_GRACE_S = 1.0  # after a signal: time for the cancel and the zero Twist to 
 
 
 class _UsedClouds:
-    """The node's CloudSource, writing each used cloud to lidar.ply as it passes; the first
+    """The node's CloudSource, writing each used cloud to lidar.laz as it passes; the first
     one's stamp goes into the journal (a replay starts there: the clouds before it never
     reached the node)."""
 

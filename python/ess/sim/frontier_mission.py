@@ -14,17 +14,17 @@ The mission folder (DESIGN.md's contract, without the TLS parts):
 - config.yaml, journal.jsonl (start, goal, arrived / failed, stop with its reason),
   trajectory.csv, mission.png (the goals reached numbered, the goals given up crossed);
 - dynamic.bt: the planner's LiDAR map;
-- lidar.ply: every LiDAR cloud thinned to the map's voxels (first point per voxel, object
-  ids as the simulated LiDAR labels them) -- what the map was built from, as in the ESS
-  mission; the raw clouds (~230k points every 0.5 m) would be tens of GB on a hall;
-- gathered.ply: all LiDAR points thinned to frontier.gathered_voxel_m (the fine map);
+- lidar.laz (.ply with output.format ply, as the other clouds): every LiDAR cloud thinned
+  to the map's voxels (first point per voxel, object ids as the simulated LiDAR labels
+  them) -- what the map was built from, as in the ESS mission; the raw clouds (~230k points every 0.5 m) would be tens of GB on a hall;
+- gathered.laz: all LiDAR points thinned to frontier.gathered_voxel_m (the fine map);
 - coverage.csv / coverage.png: one row at the start (scan 0: the first cloud) and one per
   reached goal (scan = goals reached so far). The CoverageRow columns are reused
   with these meanings: S_tls / SM_tls = the gathered cloud (Eq. 3.7/3.8 of its points, which
-  fall in the same voxels as lidar.ply's), S_static / SM_static = the LiDAR map dynamic.bt,
+  fall in the same voxels as lidar.laz's), S_static / SM_static = the LiDAR map dynamic.bt,
   phase 'frontier'. The column names stay so one reader serves both missions.
-- no tls.ply: there are no TLS scans, and an absent file says so more plainly than an empty
-  one (an evaluator takes tls.ply when present, gathered.ply otherwise).
+- no tls.laz: there are no TLS scans, and an absent file says so more plainly than an empty
+  one (an evaluator takes tls.laz when present, gathered.laz otherwise).
 """
 
 from __future__ import annotations

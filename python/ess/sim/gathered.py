@@ -8,7 +8,8 @@ first measurement of every voxel wins.
 
 Memory: a LiDAR's range noise scatters its points through a volume, so at 2 cm a long
 mission keeps tens of millions of voxels. Each is stored as its packed voxel key (int64,
-kept sorted), its point in float32 (what gathered.ply holds) and its object id: 24 bytes,
+kept sorted), its point in float32 (what gathered.laz holds, to 0.1 mm) and its object id:
+24 bytes,
 and a merge needs about as much again. (Re-thinning the whole map in float64 with
 full-size temporaries, as before, got a 3D-frontier mission killed for want of memory at
 10.6 GB after 5 minutes.)

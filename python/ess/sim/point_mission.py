@@ -18,7 +18,7 @@ perfectly aligned, and both scanners (TLS and LiDAR) scan by ray casting from th
 - time is the scans' duration only (tls.scan_duration_s each; the LiDAR's revolution takes
   place during the TLS scan);
 - the mission folder is the robot mode's (journal.jsonl, coverage.csv with the scores of
-  both scanners, static.bt, dynamic.bt, tls.ply, lidar.ply, trajectory.csv, mission.png),
+  both scanners, static.bt, dynamic.bt, tls.laz, lidar.laz, trajectory.csv, mission.png),
   so the same evaluation reads it.
 
 Why a small loop of its own rather than a SimRobot variant under the controller: every

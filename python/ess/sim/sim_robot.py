@@ -191,7 +191,7 @@ class SimRobot:
                                   believed[2]))
         # Thinned here, once, to the voxel size the NBS phase thins to anyway (a centroid
         # stays in its voxel, so the phase keeps these points as they are): a 230k-point
-        # cloud is sorted once, not twice, and lidar.ply holds what the model was built from.
+        # cloud is sorted once, not twice, and lidar.laz holds what the model was built from.
         # Points that are not finite pass on, as a driver would send them: the phase drops
         # and counts them.
         thinned = downsample(points, self.truth.resolution)

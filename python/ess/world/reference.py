@@ -25,7 +25,8 @@ from ess.keys import KEY_OFFSET, coord_to_key
 
 # One row of the PLY body; the names are the PLY property names.
 PLY_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("object_id", "<i4")])
-# A mission's tls.ply: the same plus the 0-based index of the scan each point came from.
+# A mission's tls.ply (and the PLY journal its tls.laz is written from): the same plus the
+# 0-based index of the scan each point came from.
 PLY_SCAN_DTYPE = np.dtype(PLY_DTYPE.descr + [("scan", "<i4")])
 _CHUNK_POINTS = 2_000_000  # bounds the float64 temporaries to ~100 MB
 # voxelize_triangles tests voxel boxes shifted down by 1e-9 voxel: a point that close below a

@@ -1,4 +1,4 @@
-"""PLY (CloudCompare, ESS's own tls.ply) through plyfile: any element with x, y, z, binary
+"""PLY (CloudCompare, ESS's tls.ply) through plyfile: any element with x, y, z, binary
 bodies memory-mapped."""
 
 from __future__ import annotations
