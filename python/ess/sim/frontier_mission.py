@@ -16,7 +16,8 @@ The mission folder (DESIGN.md's contract, without the TLS parts):
 - dynamic.bt: the planner's LiDAR map;
 - lidar.laz (.ply with output.format ply, as the other clouds): every LiDAR cloud thinned
   to the map's voxels (first point per voxel, object ids as the simulated LiDAR labels
-  them) -- what the map was built from, as in the ESS mission; the raw clouds (~230k points every 0.5 m) would be tens of GB on a hall;
+  them) -- what the map was built from, as in the ESS mission; the raw clouds (~230k
+  points every 0.5 m) would be tens of GB on a hall;
 - gathered.laz: all LiDAR points thinned to frontier.gathered_voxel_m (the fine map);
 - coverage.csv / coverage.png: one row at the start (scan 0: the first cloud) and one per
   reached goal (scan = goals reached so far). The CoverageRow columns are reused
