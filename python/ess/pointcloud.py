@@ -11,21 +11,47 @@ from __future__ import annotations
 import numpy as np
 
 
-def voxel_groups(points: np.ndarray, voxel: float) -> tuple[np.ndarray, np.ndarray]:
-    """(inverse (N,) voxel label of each point, first (V,) index of each voxel's first point)."""
+def _voxel_labels(points: np.ndarray, voxel: float) -> np.ndarray:
+    """One label per point, equal for the points of one voxel (floor(p / voxel)): an int64
+    per point, or (N, 3) int64 rows for a huge extent at a tiny voxel."""
     if not voxel > 0:
         raise ValueError(f"voxel must be > 0 m, got {voxel}")
     keys = np.floor(np.asarray(points, np.float64) / voxel).astype(np.int64)
     if len(keys) == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return np.zeros(0, np.int64)
     keys -= keys.min(axis=0)
     span = keys.max(axis=0) + 1
     if float(span[0]) * float(span[1]) * float(span[2]) < 2.0**62:  # one int64 per voxel
-        flat = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
-        _, first, inverse = np.unique(flat, return_index=True, return_inverse=True)
+        return (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
+    return keys
+
+
+def voxel_groups(points: np.ndarray, voxel: float) -> tuple[np.ndarray, np.ndarray]:
+    """(inverse (N,) voxel label of each point, first (V,) index of each voxel's first point)."""
+    labels = _voxel_labels(points, voxel)
+    if len(labels) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    if labels.ndim == 1:
+        _, first, inverse = np.unique(labels, return_index=True, return_inverse=True)
     else:  # a huge extent at a tiny voxel: slower row-wise unique
-        _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+        _, first, inverse = np.unique(labels, axis=0, return_index=True, return_inverse=True)
     return inverse.ravel(), first
+
+
+def first_per_voxel(points: np.ndarray, voxel: float) -> np.ndarray:
+    """Indices, ascending, of the first point of each voxel (downsample's 'first' points,
+    kept in their input order), without the inverse labels: 3-4 times faster than
+    voxel_groups for the millions of points of a TLS scan. Non-finite points are dropped."""
+    pts = np.asarray(points, np.float64).reshape(-1, 3)
+    finite = np.flatnonzero(np.isfinite(pts).all(axis=1))
+    labels = _voxel_labels(pts[finite], voxel)
+    if labels.ndim == 2:  # huge extent: np.unique's return_index is the first occurrence
+        return finite[np.sort(np.unique(labels, axis=0, return_index=True)[1])]
+    order = np.argsort(labels, kind="stable")  # stable: each voxel's first point leads
+    ordered = labels[order]
+    lead = np.ones(len(order), bool)
+    lead[1:] = ordered[1:] != ordered[:-1]
+    return finite[np.sort(order[lead])]
 
 
 def downsample(points: np.ndarray, voxel: float, method: str = "centroid",

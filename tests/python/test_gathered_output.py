@@ -13,7 +13,7 @@ from ess.errors import InputError
 from ess.evaluation.cloud_io import read_cloud
 from ess.evaluation.gathered import load_gathered
 from ess.keys import coord_to_key
-from ess.pointcloud import voxel_groups
+from ess.pointcloud import downsample, first_per_voxel, voxel_groups
 from ess.sim.clouds import CloudWriter, find_cloud, read_cloud_file
 from ess.sim.laz import SCALE_M
 
@@ -167,3 +167,14 @@ def test_a_broken_laz_is_one_clean_error(tmp_path):
     path.write_bytes(data[: len(data) // 2])
     with pytest.raises(InputError, match="tls.laz"):
         load_gathered(tmp_path)
+
+
+@pytest.mark.parametrize("voxel", [0.005, 0.05, 1e-9])  # 1e-9: the huge-extent row path
+def test_first_per_voxel_is_downsamples_first_points(voxel):
+    rng = np.random.default_rng(6)
+    points = np.repeat(rng.uniform(-3, 3, (500, 3)), 3, axis=0)
+    points += rng.normal(0, 0.002, points.shape)
+    points[::97] = np.nan  # dropped, as downsample drops them
+    _, want = downsample(points, voxel, method="first", return_index=True)
+    assert (first_per_voxel(points, voxel) == np.sort(want)).all()
+    assert len(first_per_voxel(np.zeros((0, 3)), voxel)) == 0

@@ -27,7 +27,7 @@ import numpy as np
 
 from ess.errors import InputError
 from ess.fileio import Transactional, atomic_path
-from ess.pointcloud import downsample
+from ess.pointcloud import first_per_voxel
 from ess.sim import laz
 from ess.world.reference import PLY_DTYPE, PLY_SCAN_DTYPE, read_scans_ply
 
@@ -108,8 +108,7 @@ class CloudWriter(Transactional):
         if len(ids) != len(pts):
             raise ValueError(f"{len(pts)} points but {len(ids)} object ids")
         if self.voxel > 0:  # first point per voxel, kept in the order they were measured
-            _, keep = downsample(pts, self.voxel, method="first", return_index=True)
-            keep = np.sort(keep)
+            keep = first_per_voxel(pts, self.voxel)
         else:
             keep = np.flatnonzero(np.isfinite(pts).all(axis=1))
         body = np.empty(len(keep), self.dtype)
