@@ -178,13 +178,19 @@ class CloudWriter(Transactional):
             os.fsync(f.fileno())
         self.path.unlink()
 
-    def _body(self) -> np.ndarray:
-        """The journal's rows, memory-mapped (read-only)."""
-        offset = len(self._header())
-        if self.count == 0:
-            return np.zeros(0, self.dtype)
-        return np.memmap(self.partial_path, self.dtype, mode="r", offset=offset,
-                         shape=(self.count,))
+    def _chunks(self):
+        """The journal's rows, laz.CHUNK at a time (read, not memory-mapped: a mapped
+        5 GB file would count in the process' resident memory)."""
+        with open(self.partial_path, "rb") as f:
+            f.seek(len(self._header()))
+            left = self.count
+            while left > 0:
+                rows = np.fromfile(f, self.dtype, count=min(left, laz.CHUNK))
+                if len(rows) == 0:
+                    raise InputError(f"cloud journal shorter than its {self.count} points",
+                                     path=self.partial_path)
+                left -= len(rows)
+                yield rows
 
     def close(self) -> Path:
         """Finalises: the cloud appears at `path` whole, in one rename."""
@@ -193,7 +199,8 @@ class CloudWriter(Transactional):
             self._file.close()
             if self.path.suffix.lower() == ".laz":
                 with atomic_path(self.path) as tmp:
-                    laz.write_laz(tmp, self._body(), self._comment, self.progress)
+                    laz.write_laz(tmp, self._chunks(), self.count, "scan" in self.dtype.names,
+                                  self._comment, self.progress, label=self.path.name)
                 self.partial_path.unlink()
             else:
                 os.replace(self.partial_path, self.path)

@@ -22,7 +22,7 @@ field), so two LAZ files of the same points differ in those 4 header bytes acros
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import laspy
@@ -77,22 +77,25 @@ def quantise(xyz: np.ndarray, metres: np.ndarray) -> np.ndarray:
     return counts.astype(np.int32)
 
 
-def write_laz(path: str | os.PathLike, rows: np.ndarray, comment: str,
-              progress: bool = True) -> int:
-    """Writes the structured rows (fields x, y, z, object_id[, scan]; e.g. a memory-mapped
-    PLY body) to the LAZ file `path` chunk by chunk; returns the points written. The caller
-    makes it atomic (write a hidden name, rename)."""
-    scans = SCAN_DIM in rows.dtype.names
-    first = rows[:CHUNK]
-    metres = (np.floor(np.min(np.stack([first["x"], first["y"], first["z"]], 1), axis=0))
-              if len(first) else np.zeros(3)).astype(np.float64)  # the first points' minimum
-    header = _header(offset_for(metres), scans, comment)
-    bar = tqdm(total=len(rows), desc=f"{Path(path).name} (LAZ)", unit="pt", unit_scale=True,
-               leave=False, disable=not progress or len(rows) < 4 * CHUNK)
-    with laspy.open(path, mode="w", header=header, do_compress=True,
-                    laz_backend=laspy.LazBackend.LazrsParallel) as out:
-        for start in range(0, len(rows), CHUNK):
-            chunk = rows[start:start + CHUNK]
+def write_laz(path: str | os.PathLike, chunks: Iterable[np.ndarray], total: int, scans: bool,
+              comment: str, progress: bool = True, label: str | None = None) -> int:
+    """Writes the structured rows (fields x, y, z, object_id[, scan]), given chunk by chunk
+    (e.g. read from a PLY body), to the LAZ file `path`; returns the points written. Memory:
+    one chunk and its LAS record. The caller makes it atomic (a hidden name, then rename)."""
+    header = metres = None
+    bar = tqdm(total=total, desc=f"{label or Path(path).name} (LAZ)", unit="pt", unit_scale=True,
+               leave=False, disable=not progress or total < 4 * CHUNK)
+    written = 0
+    out = None
+    try:
+        for chunk in chunks:
+            if header is None:  # the offset: the first points' minimum, in whole metres
+                metres = (np.floor(np.min(np.stack([chunk["x"], chunk["y"], chunk["z"]], 1),
+                                          axis=0)) if len(chunk) else np.zeros(3))
+                metres = metres.astype(np.float64)
+                header = _header(offset_for(metres), scans, comment)
+                out = laspy.open(path, mode="w", header=header, do_compress=True,
+                                 laz_backend=laspy.LazBackend.LazrsParallel)
             rec = laspy.ScaleAwarePointRecord.zeros(len(chunk), header=header)
             xyz = quantise(np.stack([chunk["x"], chunk["y"], chunk["z"]], 1), metres)
             rec.X, rec.Y, rec.Z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
@@ -101,9 +104,17 @@ def write_laz(path: str | os.PathLike, rows: np.ndarray, comment: str,
                 rec[SCAN_DIM] = chunk["scan"]
                 rec.point_source_id = np.clip(chunk["scan"].astype(np.int64) + 1, 0, 65535)
             out.write_points(rec)
+            written += len(chunk)
             bar.update(len(chunk))
-    bar.close()
-    return len(rows)
+        if out is None:  # no points: a valid, empty LAZ
+            out = laspy.open(path, mode="w", header=_header(offset_for(np.zeros(3)), scans,
+                                                            comment),
+                             do_compress=True, laz_backend=laspy.LazBackend.LazrsParallel)
+    finally:
+        if out is not None:
+            out.close()
+        bar.close()
+    return written
 
 
 def iter_laz(path: str | os.PathLike) -> Iterator[tuple[np.ndarray, np.ndarray | None,
