@@ -33,10 +33,10 @@ from pathlib import Path
 
 from ess.errors import InputError
 from ess.journal import Journal
-from ess.sim.clouds import PlyWriter
+from ess.sim.clouds import CloudWriter
 
 CHECKPOINT = "checkpoint.pkl"
-FORMAT = 2  # 2: the mission pickle zlib-compressed as a whole (1: each map on its own)
+FORMAT = 2  # 2 (issue 12): the mission pickle zlib-compressed as a whole, CloudWriter clouds
 _writers: dict[str, threading.Thread] = {}  # folder -> the thread writing its checkpoint
 _failures: dict[str, BaseException] = {}  # folder -> what its last writer raised
 
@@ -52,7 +52,7 @@ class _Pickler(pickle.Pickler):
             return ("shared", name)
         if isinstance(obj, Journal):
             return ("journal", _name(obj.path, self.folder), obj.sync())
-        if isinstance(obj, PlyWriter):
+        if isinstance(obj, CloudWriter):
             return ("ply", _name(obj.path, self.folder), *obj.sync())
         return None
 
@@ -68,7 +68,7 @@ class _Unpickler(pickle.Unpickler):
         if kind == "shared":
             return self.shared[name]
         if pid not in self.opened:
-            reopen = Journal.reopen if kind == "journal" else PlyWriter.reopen
+            reopen = Journal.reopen if kind == "journal" else CloudWriter.reopen
             self.opened[pid] = reopen(self.folder / name, *state)
         return self.opened[pid]
 

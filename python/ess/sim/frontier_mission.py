@@ -14,17 +14,18 @@ The mission folder (DESIGN.md's contract, without the TLS parts):
 - config.yaml, journal.jsonl (start, goal, arrived / failed, stop with its reason),
   trajectory.csv, mission.png (the goals reached numbered, the goals given up crossed);
 - dynamic.bt: the planner's LiDAR map;
-- lidar.ply: every LiDAR cloud thinned to the map's voxels (first point per voxel, object
-  ids as the simulated LiDAR labels them) -- what the map was built from, as in the ESS
-  mission; the raw clouds (~230k points every 0.5 m) would be tens of GB on a hall;
-- gathered.ply: all LiDAR points thinned to frontier.gathered_voxel_m (the fine map);
+- lidar.laz (.ply with output.format ply, as the other clouds): every LiDAR cloud thinned
+  to the map's voxels (first point per voxel, object ids as the simulated LiDAR labels
+  them) -- what the map was built from, as in the ESS mission; the raw clouds (~230k
+  points every 0.5 m) would be tens of GB on a hall;
+- gathered.laz: all LiDAR points thinned to frontier.gathered_voxel_m (the fine map);
 - coverage.csv / coverage.png: one row at the start (scan 0: the first cloud) and one per
   reached goal (scan = goals reached so far). The CoverageRow columns are reused
   with these meanings: S_tls / SM_tls = the gathered cloud (Eq. 3.7/3.8 of its points, which
-  fall in the same voxels as lidar.ply's), S_static / SM_static = the LiDAR map dynamic.bt,
+  fall in the same voxels as lidar.laz's), S_static / SM_static = the LiDAR map dynamic.bt,
   phase 'frontier'. The column names stay so one reader serves both missions.
-- no tls.ply: there are no TLS scans, and an absent file says so more plainly than an empty
-  one (an evaluator takes tls.ply when present, gathered.ply otherwise).
+- no tls.laz: there are no TLS scans, and an absent file says so more plainly than an empty
+  one (an evaluator takes tls.laz when present, gathered.laz otherwise).
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ from ess.keys import centre, coord_to_key, pack_keys, unpack_keys
 from ess.mission_files import write_localisation, write_trajectory
 from ess.planning.frontier import FrontierPlanner
 from ess.pointcloud import downsample
-from ess.sim.clouds import PlyWriter
+from ess.sim.clouds import CloudWriter, cloud_path
 from ess.sim.gathered import VoxelCloud
 from ess.sim.ground_truth import GroundTruth
 from ess.sim.lidar import LidarModel
@@ -65,8 +66,9 @@ class FrontierMission:
         self.lidar = LidarModel(config.lidar)
         self.planner = FrontierPlanner(config, truth.resolution, truth.floor_z)
         self.journal = Journal(self.out / "journal.jsonl")
-        self.lidar_ply = PlyWriter(self.out / "lidar.ply",
-                                   "ESS frontier mission: LiDAR clouds, one point per map voxel")
+        self.lidar_cloud = CloudWriter(cloud_path(self.out, "lidar", config.output.format),
+                                       "ESS frontier mission: LiDAR clouds, one point per map "
+                                       "voxel", progress=progress)
         self.gathered = VoxelCloud(config.frontier.gathered_voxel_m)
         self.trajectory = [(0.0, *self.body.pose)]
         self.localisation: list[tuple] = []  # as SimRobot's: true and believed per cloud
@@ -82,7 +84,7 @@ class FrontierMission:
                                              reported_pose=believed[:3])
         thin, keep = downsample(scan.points, self.truth.resolution, method="first",
                                 return_index=True)
-        self.lidar_ply.append(thin, ids[keep])
+        self.lidar_cloud.append(thin, ids[keep])
         self.gathered.add(scan.points, ids)
         if len(thin):
             self._new_keys.append(pack_keys(coord_to_key(thin, self.truth.resolution)))
@@ -171,10 +173,10 @@ class FrontierMission:
     # --- output ----------------------------------------------------------------------------
     def finish(self) -> None:
         self.planner.model().write(self.out / "dynamic.bt")
-        self.lidar_ply.close()
-        gathered = PlyWriter(self.out / "gathered.ply",
-                             f"ESS frontier mission: LiDAR points, one per "
-                             f"{self.gathered.voxel:g} m voxel")
+        self.lidar_cloud.close()
+        gathered = CloudWriter(cloud_path(self.out, "gathered", self.config.output.format),
+                               f"ESS frontier mission: LiDAR points, one per "
+                               f"{self.gathered.voxel:g} m voxel", progress=self.progress)
         try:
             gathered.append(self.gathered.points, self.gathered.object_ids)
         except BaseException:

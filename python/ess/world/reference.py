@@ -25,7 +25,8 @@ from ess.keys import KEY_OFFSET, coord_to_key
 
 # One row of the PLY body; the names are the PLY property names.
 PLY_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("object_id", "<i4")])
-# A mission's tls.ply: the same plus the 0-based index of the scan each point came from.
+# A mission's tls.ply (and the PLY journal its tls.laz is written from): the same plus the
+# 0-based index of the scan each point came from.
 PLY_SCAN_DTYPE = np.dtype(PLY_DTYPE.descr + [("scan", "<i4")])
 _CHUNK_POINTS = 2_000_000  # bounds the float64 temporaries to ~100 MB
 # voxelize_triangles tests voxel boxes shifted down by 1e-9 voxel: a point that close below a
@@ -160,7 +161,7 @@ def _read_body(path: Path) -> np.ndarray:
 
 
 def read_ply(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
-    """Reads a cloud written by write_ply or PlyWriter: (points (N,3) float32, ids (N,) int32)."""
+    """Reads a cloud written by write_ply or CloudWriter: (points (N,3) float32, ids (N,) int32)."""
     body = _read_body(Path(path))
     points = np.stack([body["x"], body["y"], body["z"]], axis=1)
     return points, body["object_id"].astype(np.int32)
