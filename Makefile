@@ -75,6 +75,7 @@ bench: install
 	$(PY) benchmarks/bench_raycast.py --json build/bench_raycast.json
 	$(PY) benchmarks/bench_pk.py --json build/bench_pk.json
 	$(PY) benchmarks/bench_nbs.py --json build/bench_nbs.json
+	$(PY) benchmarks/bench_insert.py --json build/bench_insert.json
 	$(PY) benchmarks/bench_pointcloud2.py --json build/bench_pointcloud2.json
 	$(PY) benchmarks/bench_ros_node.py --json build/bench_ros_node.json
 	$(PY) benchmarks/bench_evaluate.py --json build/bench_evaluate.json
