@@ -57,6 +57,9 @@ def _parser() -> argparse.ArgumentParser:
                        help="reference cloud points per m² (default 10000 = 1 point/cm²)")
     build.add_argument("--seed", type=int, default=0)
 
+    index = world.add_parser("index", help="(re)write a world folder's reference_index.npz")
+    index.add_argument("folder", type=Path)
+
     disturb = world.add_parser("disturb", help="seeded copy of a layout with shifted objects")
     disturb.add_argument("layout", type=Path)
     disturb.add_argument("-o", "--output", type=Path, required=True)
@@ -160,6 +163,20 @@ def _cmd_world_build(args) -> None:
     report = build_world(args.layout, args.output, resolution=args.resolution,
                          density=args.density, seed=args.seed, progress=True)
     _print_report(args.output, report)
+
+
+def _cmd_world_index(args) -> None:
+    import time
+
+    from ess.sim.reference_index import write_reference_index
+
+    folder = args.folder
+    missing = [n for n in ("model.bt", "reference.ply") if not (folder / n).is_file()]
+    if missing:
+        raise InputError(f"not a world folder (missing {', '.join(missing)})", path=folder)
+    t0 = time.perf_counter()
+    path = write_reference_index(folder)
+    print(f"{path}: {path.stat().st_size / 1e6:,.1f} MB ({time.perf_counter() - t0:.1f} s)")
 
 
 def _cmd_world_disturb(args) -> None:
@@ -348,6 +365,7 @@ def _print_report(out: Path, report: dict) -> None:
 
 COMMANDS = {
     ("world", "build"): _cmd_world_build,
+    ("world", "index"): _cmd_world_index,
     ("world", "disturb"): _cmd_world_disturb,
     ("world", "import-sdf"): _cmd_world_import_sdf,
     ("plan", None): _cmd_plan,

@@ -39,8 +39,8 @@ def test_build_writes_the_world_folder(tmp_path):
     layout.write_text(GOOD)
     r = ess("world", "build", layout, "-o", tmp_path / "w", "--density", 200)
     assert r.returncode == 0, r.stderr
-    for name in ("scene.obj", "reference.ply", "model.bt", "truth.npz", "objects.csv",
-                 "world.sdf", "topview.png"):
+    for name in ("scene.obj", "reference.ply", "model.bt", "reference_index.npz", "truth.npz",
+                 "objects.csv", "world.sdf", "topview.png"):
         assert (tmp_path / "w" / name).stat().st_size > 0, name
     assert "2 objects" in r.stdout
     info = ess("map", "info", tmp_path / "w" / "model.bt")
@@ -117,3 +117,7 @@ def test_import_sdf_builds_the_real_warehouse(tmp_path):
     assert "25 objects" in r.stdout
     truth = np.load(tmp_path / "aws" / "world" / "truth.npz")
     assert truth["n_free"] > 5 * truth["n_occupied"] > 0
+    # import-sdf builds through build_world: the simulator's index of the reference is there
+    from ess.sim.reference_index import load_reference_index
+
+    assert load_reference_index(tmp_path / "aws" / "world", 0.1) is not None

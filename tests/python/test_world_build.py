@@ -60,8 +60,8 @@ def point_triangle_distance(points, mesh):
 
 def test_every_file_written(world):
     layout, out, report = world
-    for name in ("scene.obj", "reference.ply", "model.bt", "truth.npz", "objects.csv",
-                 "world.sdf", "topview.png"):
+    for name in ("scene.obj", "reference.ply", "model.bt", "reference_index.npz", "truth.npz",
+                 "objects.csv", "world.sdf", "topview.png"):
         assert (out / name).stat().st_size > 0, name
     for t in {o.template for o in layout.objects}:
         assert (out / "meshes" / f"{t}.obj").is_file()

@@ -4,6 +4,10 @@
 grid the robot drives on, the floor, the start and, loaded only when a TLS model asks, the
 reference cloud with its object ids, the voxel each reference point lies in and the surfels
 fitted to them. Voxels are found with ess.keys, OctoMap's arithmetic.
+
+A world folder's reference.ply is memory-mapped, not read; what is derived from it comes from
+its reference_index.npz (written by `ess world build`, see ess.sim.reference_index) when that
+belongs to the folder's files, and is computed on first use otherwise.
 """
 
 from __future__ import annotations
@@ -14,13 +18,12 @@ from pathlib import Path
 import numpy as np
 
 from ess.errors import InputError
-from ess.keys import coord_to_key, pack_keys
+from ess.keys import coord_to_key
 from ess.maps import DenseGrid, OccupancyMap
 from ess.planning.grid2d import FREE, Grid2D
-from ess.sim.clouds import NO_OBJECT
-from ess.sim.density import DENSITY_K, estimate_density
+from ess.sim import reference_index as rindex
 from ess.sim.surfels import fit_surfels
-from ess.world.reference import read_ply
+from ess.world.reference import map_ply
 
 
 class GroundTruth:
@@ -96,8 +99,16 @@ class GroundTruth:
         if self._reference is None:
             if self._reference_path is None:
                 raise InputError("this world has no reference cloud")
-            self._reference = read_ply(self._reference_path)
+            points, ids, _ = map_ply(self._reference_path)  # read-only views of the file
+            self._reference = (points, ids)
         return self._reference
+
+    @functools.cached_property
+    def _index(self) -> rindex.ReferenceIndex | None:
+        """The world folder's reference_index.npz, when it belongs to its files."""
+        if self.folder is None or self._reference_path is None:
+            return None
+        return rindex.load_reference_index(self.folder, self.resolution)
 
     @property
     def has_reference(self) -> bool:
@@ -117,41 +128,51 @@ class GroundTruth:
     def reference_density(self) -> float:
         """Points per m² of the reference cloud: given, or estimated (on the shell if any)."""
         if self._density is None:
-            pts, ids = self._load_reference()
-            shell = ids < 0
-            sample = pts[shell] if shell.sum() >= 100 * DENSITY_K else pts
-            self._density = estimate_density(sample, np.random.default_rng(0))
+            index = self._index
+            self._density = (index.density if index is not None else
+                             rindex.reference_density(*self._load_reference()))
         return self._density
 
     @functools.cached_property
+    def _voxels(self) -> tuple[np.ndarray, np.ndarray]:
+        index = self._index
+        if index is not None:
+            return index["voxel_centres"], index["voxel_keys"]
+        return rindex.sorted_voxels(self.occupancy)
+
+    @property
     def voxel_centres(self) -> np.ndarray:
         """(V,3) centres of the occupied voxels, sorted by key (see voxel_index)."""
-        centres = self.occupancy.occupied_centers()
-        return centres[np.argsort(pack_keys(self.keys(centres)))]
+        return self._voxels[0]
 
-    @functools.cached_property
+    @property
     def _voxel_packed(self) -> np.ndarray:
-        return pack_keys(self.keys(self.voxel_centres))
+        return self._voxels[1]
 
     def keys(self, points: np.ndarray) -> np.ndarray:
         """(N,3) int64 OctoMap keys of points (ess.keys.coord_to_key at this resolution)."""
         return coord_to_key(points, self.resolution)
 
     def voxel_index(self, points: np.ndarray) -> np.ndarray:
-        """Index into voxel_centres of each point's voxel, -1 where it is not occupied."""
-        packed = pack_keys(self.keys(points))
-        i = np.minimum(np.searchsorted(self._voxel_packed, packed), len(self._voxel_packed) - 1)
-        return np.where(self._voxel_packed[i] == packed, i, -1)
+        """(N,) int32 index into voxel_centres of each point's voxel, -1 where it is not
+        occupied."""
+        return rindex.voxel_index(self._voxel_packed, points, self.resolution)
 
     @functools.cached_property
     def reference_voxels(self) -> np.ndarray:
-        """(N,) voxel index of each reference point (all occupied by construction)."""
+        """(N,) int32 voxel index of each reference point (all occupied by construction)."""
+        index = self._index
+        if index is not None:
+            return index["reference_voxels"]
         return self.voxel_index(self.reference_points)
 
     @functools.cached_property
     def surfels(self) -> tuple[np.ndarray, np.ndarray]:
         """(V,3) centroid and unit normal of the reference points in each voxel of
         voxel_centres (NaN where too few for a plane): where rays meet the surface."""
+        index = self._index
+        if index is not None:
+            return index["centroid"], index["normal"]
         return fit_surfels(self.reference_points, self.reference_voxels, len(self.voxel_centres))
 
     @functools.cached_property
@@ -165,13 +186,8 @@ class GroundTruth:
     @functools.cached_property
     def voxel_object_ids(self) -> np.ndarray:
         """(V,) the object most of a voxel's reference points belong to (NO_OBJECT: none)."""
-        vox, ids = self.reference_voxels, self.reference_ids.astype(np.int64)
-        ok = vox >= 0
-        pair = (vox[ok].astype(np.int64) << 32) | (ids[ok] - NO_OBJECT)
-        uniq, counts = np.unique(pair, return_counts=True)
-        v, obj = uniq >> 32, (uniq & 0xFFFFFFFF) + NO_OBJECT
-        order = np.lexsort((-counts, v))  # per voxel, the largest count first
-        first = order[np.r_[True, v[order][1:] != v[order][:-1]]]
-        out = np.full(len(self.voxel_centres), NO_OBJECT, np.int32)
-        out[v[first]] = obj[first]
-        return out
+        index = self._index
+        if index is not None:
+            return index["voxel_object_ids"]
+        return rindex.majority_object_ids(self.reference_voxels, self.reference_ids,
+                                          len(self.voxel_centres))

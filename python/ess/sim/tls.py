@@ -48,6 +48,40 @@ class TlsScan(NamedTuple):
     object_ids: np.ndarray  # (N,) int32: reference ids (exact: the voxel's majority id)
 
 
+def elevation_deg(d: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Elevation in degrees of the offsets d (N,3) of range r (N,) (the formula the core's
+    selection reproduces, and decides its borderline points with)."""
+    return np.degrees(np.arcsin(np.clip(d[:, 2] / np.maximum(r, 1e-12), -1.0, 1.0)))
+
+
+def reverse_candidates(world: GroundTruth, o: np.ndarray, visible: np.ndarray,
+                       cfg: ScannerConfig, threads: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(indices (M,) int64 ascending, ranges (M,) float64) of the reference points in the
+    visible voxels within the range and elevation window seen from o, before thinning.
+
+    The C++ core makes one pass over the reference (its float32 points read in place) in
+    numpy's arithmetic; the rare points within 1e-9° of an elevation edge are decided here,
+    by elevation_deg itself, so the selection is the numpy formula's exactly."""
+    from ess import _core
+
+    points, voxels = world.reference_points, world.reference_voxels
+    if points.dtype not in (np.float32, np.float64):  # the core reads these two in place
+        points = points.astype(np.float64)
+    if voxels.dtype != np.int32:
+        voxels = voxels.astype(np.int32)
+    sel, r, border = _core._tls_candidates(
+        points, voxels, np.asarray(visible, np.int64), len(world.voxel_centres),
+        np.asarray(o, np.float64), cfg.min_range_m, cfg.max_range_m, cfg.v_min_deg,
+        cfg.v_max_deg, threads=threads)
+    if len(border):
+        d = points[sel[border]].astype(np.float64) - o
+        el = elevation_deg(d, r[border])
+        out = border[(el < cfg.v_min_deg) | (el > cfg.v_max_deg)]
+        if len(out):
+            sel, r = np.delete(sel, out), np.delete(r, out)
+    return sel, r
+
+
 class TlsModel:
     """The TLS of a ScannerConfig (config.tls); `mode` 'reverse' (default) or 'exact'."""
 
@@ -90,18 +124,11 @@ class TlsModel:
         nadir = 90.0 + cfg.v_min_deg if cfg.v_min_deg > -90.0 else 0.0  # the blind cone below
         visible = tls_visibility(world.dense, o[None], world.voxel_centres, cfg.min_range_m,
                                  cfg.max_range_m, nadir, progress=False)[0]
-        seen = np.zeros(len(world.voxel_centres) + 1, bool)  # the extra False: index -1
-        seen[visible] = True
-        sel = np.flatnonzero(seen[world.reference_voxels])
-        d = world.reference_points[sel].astype(np.float64) - o
-        r = np.linalg.norm(d, axis=1)
-        el = np.degrees(np.arcsin(np.clip(d[:, 2] / np.maximum(r, 1e-12), -1.0, 1.0)))
-        ok = ((r >= cfg.min_range_m) & (r <= cfg.max_range_m)
-              & (el >= cfg.v_min_deg) & (el <= cfg.v_max_deg))
-        sel, d, r = sel[ok], d[ok], r[ok]
+        sel, r = reverse_candidates(world, o, visible, cfg, self.threads)
         draw = rng if rng is not None else np.random.default_rng(0)
         keep = draw.random(len(r)) < self.density_at(r) / world.reference_density
-        sel, d, r = sel[keep], d[keep], r[keep]
+        sel, r = sel[keep], r[keep]
+        d = world.reference_points[sel].astype(np.float64) - o  # as the selection computed it
         if rng is None:  # the reference points themselves, bit for bit
             points, kept = o + d, slice(None)
         else:

@@ -1,7 +1,9 @@
 """Layout file -> world folder (appendix A.3): the files every later stage reads.
 
-out_dir/ scene.obj  reference.ply  model.bt  truth.npz  objects.csv  world.sdf  meshes/
-         topview.png
+out_dir/ scene.obj  reference.ply  model.bt  reference_index.npz  truth.npz  objects.csv
+         world.sdf  meshes/  topview.png
+(reference_index.npz: what the simulator derives from reference.ply and model.bt, computed
+once here rather than at the first scan of every mission; see ess.sim.reference_index.)
 Everything is written into a temporary folder that replaces out_dir only when all stages
 succeeded, so a failed or interrupted build leaves no partial folder and an old one intact.
 """
@@ -30,8 +32,8 @@ log = logging.getLogger(__name__)
 DEFAULT_DENSITY = 10_000.0  # points/m² = 1 point/cm², as the thesis sampled its templates
 OBJECTS_COLUMNS = ["name", "template", "kind", "x", "y", "z", "roll", "pitch", "yaw", "shifted",
                    "dx", "dy", "dz", "dyaw", "voxels"]
-STAGES = ["templates", "scene", "scene.obj", "reference.ply", "voxelize", "model.bt", "truth.npz",
-          "objects.csv", "world.sdf", "topview.png"]
+STAGES = ["templates", "scene", "scene.obj", "reference.ply", "voxelize", "model.bt",
+          "reference_index.npz", "truth.npz", "objects.csv", "world.sdf", "topview.png"]
 
 
 def load_templates(layout, layout_path=None) -> dict:
@@ -143,6 +145,10 @@ def build_world(layout, out_dir: str | os.PathLike, resolution: float | None = N
                 model = OccupancyMap(res)
                 model.set_occupied_keys(keys)
                 model.write(tmp / "model.bt")
+            with stage("reference_index.npz"):
+                from ess.sim.reference_index import write_reference_index
+
+                write_reference_index(tmp)
             with stage("truth.npz"):
                 lo = np.asarray(layout.origin, float)
                 grid = truth_mod.build_truth(keys, res, lo, lo + np.asarray(layout.hall_size),

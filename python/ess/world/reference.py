@@ -133,30 +133,61 @@ def write_ply(path: str | os.PathLike, points: np.ndarray, ids: np.ndarray) -> i
     return len(header) + body.nbytes
 
 
+def _read_header(f, path: Path) -> tuple[np.dtype, int, int]:
+    """(row dtype, vertex count, header bytes) of a PLY written by ESS, f at its start."""
+    header = b""
+    while not header.endswith(b"end_header\n"):
+        line = f.readline()
+        if not line:
+            raise InputError("not a PLY file (no end_header)", path=path)
+        header += line
+    lines = header.decode("ascii", errors="replace").splitlines()
+    props = [ln.split()[2] for ln in lines if ln.startswith("property ")]
+    dtype = {tuple(PLY_DTYPE.names): PLY_DTYPE,
+             tuple(PLY_SCAN_DTYPE.names): PLY_SCAN_DTYPE}.get(tuple(props))
+    if "format binary_little_endian 1.0" not in lines or dtype is None:
+        raise InputError("expected a binary little-endian PLY with x,y,z,object_id[,scan]",
+                         path=path)
+    try:
+        n = next(int(ln.split()[2]) for ln in lines if ln.startswith("element vertex"))
+    except (StopIteration, ValueError, IndexError):
+        raise InputError("PLY header has no vertex count", path=path) from None
+    if n < 0:
+        raise InputError(f"PLY header gives a negative vertex count ({n})", path=path)
+    return dtype, n, len(header)
+
+
 def _read_body(path: Path) -> np.ndarray:
     """The vertex rows of a PLY written by ESS (x,y,z,object_id[,scan]) as a structured array."""
     with open(path, "rb") as f:
-        header = b""
-        while not header.endswith(b"end_header\n"):
-            line = f.readline()
-            if not line:
-                raise InputError("not a PLY file (no end_header)", path=path)
-            header += line
-        lines = header.decode("ascii", errors="replace").splitlines()
-        props = [ln.split()[2] for ln in lines if ln.startswith("property ")]
-        dtype = {tuple(PLY_DTYPE.names): PLY_DTYPE,
-                 tuple(PLY_SCAN_DTYPE.names): PLY_SCAN_DTYPE}.get(tuple(props))
-        if "format binary_little_endian 1.0" not in lines or dtype is None:
-            raise InputError("expected a binary little-endian PLY with x,y,z,object_id[,scan]",
-                             path=path)
-        try:
-            n = next(int(ln.split()[2]) for ln in lines if ln.startswith("element vertex"))
-        except (StopIteration, ValueError, IndexError):
-            raise InputError("PLY header has no vertex count", path=path) from None
+        dtype, n, _ = _read_header(f, path)
         body = np.fromfile(f, dtype, count=n)
     if len(body) != n:
         raise InputError(f"truncated PLY: {len(body)} of {n} points", path=path)
     return body
+
+
+def map_ply(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, int]:
+    """The cloud of an ESS PLY memory-mapped, read-only: (points (N,3) float32, ids (N,)
+    int32, header bytes). Both are strided views of the file's rows, no copy: pages are read
+    when touched and shared with the page cache (a 10^8-point reference costs no 1.6 GB
+    read up front). Values equal read_ply's."""
+    path = Path(path)
+    with open(path, "rb") as f:
+        dtype, n, offset = _read_header(f, path)
+    size = path.stat().st_size
+    if size < offset + n * dtype.itemsize:
+        raise InputError(f"truncated PLY: {(size - offset) // dtype.itemsize} of {n} points",
+                         path=path)
+    if n == 0:
+        return np.zeros((0, 3), np.float32), np.zeros(0, np.int32), offset
+    raw = np.memmap(path, np.uint8, mode="r", offset=offset, shape=(n * dtype.itemsize,))
+    row = dtype.itemsize
+    points = np.ndarray((n, 3), "<f4", buffer=raw, offset=dtype.fields["x"][1],
+                        strides=(row, 4))
+    ids = np.ndarray((n,), "<i4", buffer=raw, offset=dtype.fields["object_id"][1],
+                     strides=(row,))
+    return points, ids, offset
 
 
 def read_ply(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,51 @@
+#pragma once
+// The reference points a reverse TLS scan returns before thinning (ess.sim.tls, mode
+// 'reverse'): those in the visible voxels, inside the scanner's range and elevation window.
+//
+// The arithmetic is numpy's, so that the selection is the one the Python formula gives, bit
+// for bit: d = double(point) - origin, r = sqrt((dx² + dy²) + dz²) (no fused multiply-add),
+// el = degrees(asin(clamp(dz / max(r, 1e-12), -1, 1))). The range test is then exact; asin is
+// not correctly rounded (numpy may use a SIMD asin that differs from libm's by an ulp), so a
+// point whose elevation lies within `margin_deg` of a window edge is returned as `borderline`
+// and the caller decides it with its own formula.
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+namespace ess {
+
+// Views of numpy arrays with any strides: a memory-mapped PLY's columns are read in place.
+template <typename Scalar>
+using StridedPointsRef = Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, 3, Eigen::RowMajor>,
+                                    0, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>>;
+using StridedIndexRef = Eigen::Ref<const Eigen::Matrix<int32_t, Eigen::Dynamic, 1>, 0,
+                                   Eigen::InnerStride<Eigen::Dynamic>>;
+
+using IndexRef = Eigen::Ref<const Eigen::Matrix<int64_t, Eigen::Dynamic, 1>>;
+
+struct TlsWindow {
+  double min_range = 0.6;   // m
+  double max_range = 60.0;  // m
+  double v_min_deg = -90.0;
+  double v_max_deg = 90.0;
+  double margin_deg = 1e-9;  // elevations this close to an edge are `borderline`
+};
+
+struct TlsCandidates {
+  std::vector<int64_t> index;       // ascending indices of the selected points
+  std::vector<double> range;        // their r
+  std::vector<int64_t> borderline;  // positions in `index` whose elevation is near an edge
+};
+
+// Points i with seen[voxel[i]] (voxel -1: never) and min_range <= r <= max_range and
+// v_min <= el <= v_max (borderline ones included, see above). `visible`: the visible voxel
+// indices (any order, duplicates allowed) among n_voxels; throws std::invalid_argument for one
+// outside 0..n_voxels-1 or for voxel/points of different lengths. Runs on `threads` threads
+// (<= 0: all); the result does not depend on their number.
+template <typename Scalar>
+TlsCandidates selectTlsCandidates(const StridedPointsRef<Scalar>& points,
+                                  const StridedIndexRef& voxel, const IndexRef& visible,
+                                  int64_t n_voxels, const Eigen::Vector3d& origin,
+                                  const TlsWindow& window, int threads = 0);
+
+}  // namespace ess
