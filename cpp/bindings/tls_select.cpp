@@ -6,6 +6,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <optional>
 #include <utility>
 
 namespace py = pybind11;
@@ -41,6 +42,36 @@ py::tuple select(const ess::StridedPointsRef<Scalar>& points, const ess::Strided
                         toArray(std::move(c.borderline)));
 }
 
+py::tuple thin(const ess::IndexRef& index, const ess::RangesRef& range,
+               const ess::RangesRef& uniform, double a_h, double a_v, double density) {
+  ess::TlsCandidates kept;
+  {
+    py::gil_scoped_release release;
+    kept = ess::thinTlsCandidates(index, range, uniform, a_h, a_v, density);
+  }
+  return py::make_tuple(toArray(std::move(kept.index)), toArray(std::move(kept.range)));
+}
+
+template <typename Scalar>
+py::tuple points(const ess::StridedPointsRef<Scalar>& reference,
+                 const ess::StridedIndexRef& object_ids, const ess::IndexRef& index,
+                 const ess::RangesRef& range, std::optional<ess::RangesRef> measured,
+                 const Eigen::Vector3d& origin, double min_range, double max_range) {
+  const py::ssize_t k = index.size();
+  py::array_t<double> out({k, py::ssize_t(3)});
+  py::array_t<int32_t> ids(k);
+  int64_t n = 0;
+  {
+    double* o = out.mutable_data();
+    int32_t* i = ids.mutable_data();
+    py::gil_scoped_release release;
+    n = ess::tlsPoints<Scalar>(reference, object_ids, index, range, measured ? &*measured : nullptr,
+                               origin, min_range, max_range, o, i);
+  }
+  if (n == k) return py::make_tuple(out, ids);
+  return py::make_tuple(out[py::slice(0, n, 1)], ids[py::slice(0, n, 1)]);
+}
+
 }  // namespace
 
 void define_tls_select(py::module_& m) {
@@ -59,4 +90,18 @@ void define_tls_select(py::module_& m) {
         py::arg("voxel").noconvert(), py::arg("visible"), py::arg("n_voxels"), py::arg("origin"),
         py::arg("min_range"), py::arg("max_range"), py::arg("v_min_deg"), py::arg("v_max_deg"),
         py::arg("margin_deg") = 1e-9, py::arg("threads") = 0, doc);
+  m.def("_tls_thin", &thin, py::arg("index"), py::arg("range"), py::arg("uniform"), py::arg("a_h"),
+        py::arg("a_v"), py::arg("reference_density"),
+        "(index, range) of the candidates kept by the reverse TLS thinning: uniform[k] <\n"
+        "1 / ((r² a_h) a_v) / reference_density, in numpy's order of operations.");
+  const char* points_doc =
+      "(points (K,3) float64, object ids (K,) int32) of the kept candidates (index, range) of\n"
+      "the reference (points, object_ids; any strides): o + (d / r) * measured where the\n"
+      "measured range is in [min_range, max_range], or o + d when measured is None.";
+  m.def("_tls_points", &points<float>, py::arg("reference").noconvert(),
+        py::arg("object_ids").noconvert(), py::arg("index"), py::arg("range"), py::arg("measured"),
+        py::arg("origin"), py::arg("min_range"), py::arg("max_range"), points_doc);
+  m.def("_tls_points", &points<double>, py::arg("reference").noconvert(),
+        py::arg("object_ids").noconvert(), py::arg("index"), py::arg("range"), py::arg("measured"),
+        py::arg("origin"), py::arg("min_range"), py::arg("max_range"), points_doc);
 }

@@ -74,6 +74,57 @@ TlsCandidates selectTlsCandidates(const StridedPointsRef<Scalar>& points,
   return all;
 }
 
+TlsCandidates thinTlsCandidates(const IndexRef& index, const RangesRef& range,
+                                const RangesRef& uniform, double a_h, double a_v,
+                                double reference_density) {
+  if (range.size() != index.size() || uniform.size() != index.size())
+    throw std::invalid_argument(std::to_string(uniform.size()) + " draws and " +
+                                std::to_string(range.size()) + " ranges for " +
+                                std::to_string(index.size()) + " candidates");
+  TlsCandidates kept;
+  for (Eigen::Index k = 0; k < index.size(); ++k) {
+    const double r = range[k];
+    const double density = 1.0 / (r * r * a_h * a_v);  // ((r² · a_h) · a_v), as numpy
+    if (uniform[k] < density / reference_density) {
+      kept.index.push_back(index[k]);
+      kept.range.push_back(r);
+    }
+  }
+  return kept;
+}
+
+template <typename Scalar>
+int64_t tlsPoints(const StridedPointsRef<Scalar>& points, const StridedIndexRef& object_ids,
+                  const IndexRef& index, const RangesRef& range, const RangesRef* measured,
+                  const Eigen::Vector3d& origin, double min_range, double max_range, double* out,
+                  int32_t* ids) {
+  if (object_ids.size() != points.rows() || range.size() != index.size() ||
+      (measured != nullptr && measured->size() != index.size()))
+    throw std::invalid_argument("tlsPoints: mismatched lengths");
+  int64_t n = 0;
+  for (Eigen::Index k = 0; k < index.size(); ++k) {
+    const int64_t i = index[k];
+    if (i < 0 || i >= points.rows())
+      throw std::invalid_argument("point index " + std::to_string(i) + " out of range");
+    const double m = measured != nullptr ? (*measured)[k] : 0.0;
+    if (measured != nullptr && !(m >= min_range && m <= max_range)) continue;
+    double* p = out + 3 * n;
+    for (int a = 0; a < 3; ++a) {
+      const double d = double(points(i, a)) - origin[a];
+      p[a] = measured != nullptr ? origin[a] + d / range[k] * m : origin[a] + d;  // numpy's
+    }
+    ids[n++] = object_ids(i);
+  }
+  return n;
+}
+
+template int64_t tlsPoints<float>(const StridedPointsRef<float>&, const StridedIndexRef&,
+                                  const IndexRef&, const RangesRef&, const RangesRef*,
+                                  const Eigen::Vector3d&, double, double, double*, int32_t*);
+template int64_t tlsPoints<double>(const StridedPointsRef<double>&, const StridedIndexRef&,
+                                   const IndexRef&, const RangesRef&, const RangesRef*,
+                                   const Eigen::Vector3d&, double, double, double*, int32_t*);
+
 template TlsCandidates selectTlsCandidates<float>(const StridedPointsRef<float>&,
                                                   const StridedIndexRef&, const IndexRef&, int64_t,
                                                   const Eigen::Vector3d&, const TlsWindow&, int);

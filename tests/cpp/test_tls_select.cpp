@@ -123,3 +123,58 @@ TEST(TlsSelect, RejectsBadInput) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(TlsThin, KeepsADrawBelowTheDensityRatio) {
+  // a_h = a_v = 0.01 rad: 10^4 / r² points/m² against a 100 points/m² reference: ratio 100 / r².
+  std::vector<int64_t> idx = {4, 7, 9, 12};
+  std::vector<double> r = {5.0, 10.0, 20.0, 10.0}, u = {0.5, 0.99, 0.3, 1.0};
+  const Eigen::Map<const Eigen::Matrix<int64_t, Eigen::Dynamic, 1>> index(idx.data(), 4);
+  const Eigen::Map<const Eigen::VectorXd> range(r.data(), 4), uniform(u.data(), 4);
+  const ess::TlsCandidates kept = ess::thinTlsCandidates(index, range, uniform, 0.01, 0.01, 100);
+  // ratios 4, 1, 0.25, 1: kept 4 (0.5 < 4), 7 (0.99 < 1); not 9 (0.3 >= 0.25), 12 (1 >= 1)
+  EXPECT_EQ(kept.index, (std::vector<int64_t>{4, 7}));
+  EXPECT_EQ(kept.range, (std::vector<double>{5.0, 10.0}));
+  const Eigen::Map<const Eigen::VectorXd> short_uniform(u.data(), 3);
+  EXPECT_THROW(ess::thinTlsCandidates(index, range, short_uniform, 0.01, 0.01, 100),
+               std::invalid_argument);
+}
+
+TEST(TlsPoints, MovesPointsAlongTheirRayToTheMeasuredRange) {
+  Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor> p(3, 3);
+  p << 3, 4, 1, 0, 5, 1, 1, 1, 1;  // seen from (0, 0, 1): ranges 5, 5, sqrt(2)
+  const Eigen::Matrix<int32_t, Eigen::Dynamic, 1> ids = Eigen::Vector3i(7, 8, 9);
+  std::vector<int64_t> idx = {0, 1, 2};
+  std::vector<double> r = {5.0, 5.0, std::sqrt(2.0)}, m = {5.5, 70.0, 1.0};
+  const Eigen::Map<const Eigen::Matrix<int64_t, Eigen::Dynamic, 1>> index(idx.data(), 3);
+  const Eigen::Map<const Eigen::VectorXd> range(r.data(), 3), measured(m.data(), 3);
+  const Eigen::Ref<const Eigen::VectorXd> measured_ref(measured);
+  std::vector<double> out(9);
+  std::vector<int32_t> got_ids(3);
+  const Eigen::Vector3d o(0, 0, 1);
+  // 70 m lies beyond max_range: that point is dropped.
+  int64_t n = ess::tlsPoints<float>(p, ids, index, range, &measured_ref, o, 0.6, 60.0, out.data(),
+                                    got_ids.data());
+  ASSERT_EQ(n, 2);
+  EXPECT_DOUBLE_EQ(out[0], 3.3);
+  EXPECT_DOUBLE_EQ(out[1], 4.4);
+  EXPECT_DOUBLE_EQ(out[2], 1.0);
+  EXPECT_NEAR(out[3], 1.0 / std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(out[5], 1.0, 1e-12);
+  EXPECT_EQ(got_ids[0], 7);
+  EXPECT_EQ(got_ids[1], 9);
+  // Without measured ranges: the reference points themselves.
+  n = ess::tlsPoints<float>(p, ids, index, range, nullptr, o, 0.6, 60.0, out.data(),
+                            got_ids.data());
+  ASSERT_EQ(n, 3);
+  for (int i = 0; i < 3; ++i)
+    for (int a = 0; a < 3; ++a) EXPECT_EQ(out[3 * i + a], double(p(i, a)));
+  std::vector<int64_t> bad = {3};
+  const Eigen::Map<const Eigen::Matrix<int64_t, Eigen::Dynamic, 1>> bad_index(bad.data(), 1);
+  EXPECT_THROW(ess::tlsPoints<float>(p, ids, bad_index, range.head(1), nullptr, o, 0.6, 60.0,
+                                     out.data(), got_ids.data()),
+               std::invalid_argument);
+}
+
+}  // namespace

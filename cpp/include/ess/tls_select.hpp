@@ -48,4 +48,26 @@ TlsCandidates selectTlsCandidates(const StridedPointsRef<Scalar>& points,
                                   int64_t n_voxels, const Eigen::Vector3d& origin,
                                   const TlsWindow& window, int threads = 0);
 
+using RangesRef = Eigen::Ref<const Eigen::VectorXd>;
+
+// The thinning that follows the selection: candidate k (index[k], range[k]) is kept when
+// uniform[k] < 1 / ((r² · a_h) · a_v) / reference_density (TlsModel.density_at over ρ_ref, in
+// numpy's order of operations). Returns the kept (index, range), borderline empty. Throws
+// std::invalid_argument unless index, range and uniform have one entry per candidate.
+TlsCandidates thinTlsCandidates(const IndexRef& index, const RangesRef& range,
+                                const RangesRef& uniform, double a_h, double a_v,
+                                double reference_density);
+
+// The scan's points from the kept candidates: with `measured` (one measured range per
+// candidate, its noise added), the point o + (d / r) · measured of each whose measured range
+// lies in [min_range, max_range]; without (nullptr), o + d itself; d = double(point) - o as
+// in selectTlsCandidates. Writes rows (x, y, z) to `out` and the object ids to `ids` for the
+// points kept (both with room for index.size()), returns their number. Throws
+// std::invalid_argument for an index outside the points or mismatched lengths.
+template <typename Scalar>
+int64_t tlsPoints(const StridedPointsRef<Scalar>& points, const StridedIndexRef& object_ids,
+                  const IndexRef& index, const RangesRef& range, const RangesRef* measured,
+                  const Eigen::Vector3d& origin, double min_range, double max_range, double* out,
+                  int32_t* ids);
+
 }  // namespace ess

@@ -99,12 +99,18 @@ def surface_hits(world: GroundTruth, origin: np.ndarray, directions: np.ndarray,
     return hit, chord_ranges(o, directions[hit], end, world.resolution)[0], end
 
 
+def noisy_ranges(ranges: np.ndarray, config: ScannerConfig,
+                 rng: np.random.Generator) -> np.ndarray:
+    """Measured ranges: each true range plus its noise (one standard normal draw per range)."""
+    return ranges + rng.standard_normal(len(ranges)) * range_sigma(config, ranges)
+
+
 def measure(origin: np.ndarray, directions: np.ndarray, ranges: np.ndarray,
             config: ScannerConfig,
             rng: np.random.Generator | None) -> tuple[np.ndarray, np.ndarray]:
     """Noisy points along the rays and the mask of rays whose measured range is in the window."""
     if rng is not None:
-        ranges = ranges + rng.standard_normal(len(ranges)) * range_sigma(config, ranges)
+        ranges = noisy_ranges(ranges, config, rng)
     keep = (ranges >= config.min_range_m) & (ranges <= config.max_range_m)
     return origin + directions[keep] * ranges[keep, None], keep
 

@@ -34,7 +34,7 @@ import numpy as np
 from ess.config import ScannerConfig
 from ess.planning.visibility import tls_visibility
 from ess.sim.clouds import NO_OBJECT
-from ess.sim.lidar import azimuths, directions, elevations, measure, surface_hits
+from ess.sim.lidar import azimuths, directions, elevations, measure, noisy_ranges, surface_hits
 
 if TYPE_CHECKING:
     from ess.sim.ground_truth import GroundTruth
@@ -54,6 +54,15 @@ def elevation_deg(d: np.ndarray, r: np.ndarray) -> np.ndarray:
     return np.degrees(np.arcsin(np.clip(d[:, 2] / np.maximum(r, 1e-12), -1.0, 1.0)))
 
 
+def _reference_arrays(world: GroundTruth) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(points, object ids, voxel of each point) in the dtypes the core reads in place:
+    float32 or float64, int32, int32 (a world in memory may hold others; they are copied)."""
+    points, ids, voxels = world.reference_points, world.reference_ids, world.reference_voxels
+    if points.dtype not in (np.float32, np.float64):
+        points = points.astype(np.float64)
+    return points, ids.astype(np.int32, copy=False), voxels.astype(np.int32, copy=False)
+
+
 def reverse_candidates(world: GroundTruth, o: np.ndarray, visible: np.ndarray,
                        cfg: ScannerConfig, threads: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """(indices (M,) int64 ascending, ranges (M,) float64) of the reference points in the
@@ -64,11 +73,7 @@ def reverse_candidates(world: GroundTruth, o: np.ndarray, visible: np.ndarray,
     by elevation_deg itself, so the selection is the numpy formula's exactly."""
     from ess import _core
 
-    points, voxels = world.reference_points, world.reference_voxels
-    if points.dtype not in (np.float32, np.float64):  # the core reads these two in place
-        points = points.astype(np.float64)
-    if voxels.dtype != np.int32:
-        voxels = voxels.astype(np.int32)
+    points, _, voxels = _reference_arrays(world)
     sel, r, border = _core._tls_candidates(
         points, voxels, np.asarray(visible, np.int64), len(world.voxel_centres),
         np.asarray(o, np.float64), cfg.min_range_m, cfg.max_range_m, cfg.v_min_deg,
@@ -120,20 +125,22 @@ class TlsModel:
                                                                                         rng)
 
     def _reverse(self, world: GroundTruth, o: np.ndarray, rng) -> TlsScan:
+        from ess import _core
+
         cfg = self.config
         nadir = 90.0 + cfg.v_min_deg if cfg.v_min_deg > -90.0 else 0.0  # the blind cone below
         visible = tls_visibility(world.dense, o[None], world.voxel_centres, cfg.min_range_m,
                                  cfg.max_range_m, nadir, progress=False)[0]
         sel, r = reverse_candidates(world, o, visible, cfg, self.threads)
         draw = rng if rng is not None else np.random.default_rng(0)
-        keep = draw.random(len(r)) < self.density_at(r) / world.reference_density
-        sel, r = sel[keep], r[keep]
-        d = world.reference_points[sel].astype(np.float64) - o  # as the selection computed it
-        if rng is None:  # the reference points themselves, bit for bit
-            points, kept = o + d, slice(None)
-        else:
-            points, kept = measure(o, d / r[:, None], r, cfg, rng)
-        return TlsScan(points, world.reference_ids[sel[kept]].astype(np.int32))
+        a_h, a_v = np.radians(cfg.h_step_deg), np.radians(cfg.v_step_deg)  # as density_at
+        sel, r = _core._tls_thin(sel, r, draw.random(len(r)), a_h, a_v,
+                                 world.reference_density)
+        # rng None: the reference points themselves, bit for bit
+        measured = None if rng is None else noisy_ranges(r, cfg, rng)
+        points, ids, _ = _reference_arrays(world)
+        return TlsScan(*_core._tls_points(points, ids, sel, r, measured, o, cfg.min_range_m,
+                                          cfg.max_range_m))
 
     def _exact(self, world: GroundTruth, o: np.ndarray, rng) -> TlsScan:
         rows = max(1, EXACT_CHUNK_RAYS // max(1, len(self._az)))
