@@ -13,6 +13,7 @@ void define_surface_rays(py::module_& m);
 void define_nearest(py::module_& m);
 void define_registration(py::module_& m);
 void define_tls_select(py::module_& m);
+void define_point_keys(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "ESS C++ core (OctoMap, PCL, Eigen)";
@@ -29,4 +30,5 @@ PYBIND11_MODULE(_core, m) {
   define_nearest(m);
   define_registration(m);
   define_tls_select(m);
+  define_point_keys(m);
 }

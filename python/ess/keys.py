@@ -71,6 +71,21 @@ def pack_keys(keys) -> np.ndarray:
     return (k[..., 0] << 32) | (k[..., 1] << 16) | k[..., 2]
 
 
+def pack_point_keys(points, resolution: float) -> np.ndarray:
+    """(N,) int64 pack_keys(coord_to_key(points, resolution)) of (N,3) points, bit for bit,
+    in one pass of the C++ core (keys.hpp's arithmetic): no (N,3) float64 and int64
+    temporaries, which for the 10^7 points of a TLS scan cost more than the keys themselves.
+    float32 and float64 points of any strides are read in place; others are widened first."""
+    from ess import _core
+
+    p = np.asarray(points)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"points must have shape (N, 3), got {p.shape}")
+    if p.dtype not in (np.float32, np.float64):
+        p = p.astype(np.float64)
+    return _core._pack_point_keys(p, float(resolution))
+
+
 def unpack_keys(packed) -> np.ndarray:
     """(...) packed keys -> (..., 3) int64 keys; the inverse of pack_keys."""
     p = np.asarray(packed, np.int64)

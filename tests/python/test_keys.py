@@ -131,3 +131,21 @@ def test_float32_points_are_widened_not_computed_in_float32():
     assert (got != in_f32).any()  # float32 arithmetic would differ: this test can tell
     k, _ = octomap_keys(np.c_[p32, np.zeros((len(p32), 2))], res)
     np.testing.assert_array_equal(np.sort(k[:, 0]), np.unique(got))
+
+
+@pytest.mark.parametrize("res", [0.1, 0.05, 1.0 / 3.0])
+def test_pack_point_keys_is_pack_keys_of_coord_to_key(res):
+    """The core's one-pass packing equals the numpy formula bit for bit: on voxel borders (and
+    their float neighbours), at random, out of range and non-finite, float32 and float64."""
+    rng = np.random.default_rng(11)
+    border = np.arange(-300, 300) * res
+    c = np.concatenate([border, np.nextafter(border, -np.inf), np.nextafter(border, np.inf),
+                        rng.uniform(-4000, 4000, 3000), [1e30, -1e30, np.nan, np.inf]])
+    pts = np.stack([rng.permutation(c) for _ in range(3)], axis=1)
+    with np.errstate(invalid="ignore"):
+        for p in (pts, pts.astype(np.float32), np.asfortranarray(pts), pts[::2]):
+            np.testing.assert_array_equal(keys.pack_point_keys(p, res),
+                                          keys.pack_keys(keys.coord_to_key(p, res)))
+    assert keys.pack_point_keys(np.zeros((0, 3)), res).shape == (0,)
+    with pytest.raises(ValueError, match="shape"):
+        keys.pack_point_keys(np.zeros((4, 2)), res)

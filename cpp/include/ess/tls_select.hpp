@@ -12,14 +12,9 @@
 #include <cstdint>
 #include <vector>
 
-namespace ess {
+#include "ess/strided.hpp"
 
-// Views of numpy arrays with any strides: a memory-mapped PLY's columns are read in place.
-template <typename Scalar>
-using StridedPointsRef = Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, 3, Eigen::RowMajor>,
-                                    0, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>>;
-using StridedIndexRef = Eigen::Ref<const Eigen::Matrix<int32_t, Eigen::Dynamic, 1>, 0,
-                                   Eigen::InnerStride<Eigen::Dynamic>>;
+namespace ess {
 
 using IndexRef = Eigen::Ref<const Eigen::Matrix<int64_t, Eigen::Dynamic, 1>>;
 

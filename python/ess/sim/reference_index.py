@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ess.fileio import atomic_path
-from ess.keys import coord_to_key, pack_keys
+from ess.keys import coord_to_key, pack_keys, pack_point_keys
 from ess.sim.clouds import NO_OBJECT
 from ess.sim.density import DENSITY_K, estimate_density
 from ess.sim.surfels import fit_surfels
@@ -53,13 +53,13 @@ def sorted_voxels(occupancy) -> tuple[np.ndarray, np.ndarray]:
 
 def voxel_index(voxel_keys: np.ndarray, points: np.ndarray, resolution: float) -> np.ndarray:
     """(N,) int32 index into voxel_keys (sorted packed keys) of each point's voxel, -1 where
-    it is none of them. In chunks, so a whole reference needs no (N,3) float64 copy."""
+    it is none of them. In chunks, so a whole reference needs no big temporaries."""
     out = np.empty(len(points), np.int32)
     if len(voxel_keys) == 0:
         out.fill(-1)
         return out
     for a in range(0, len(points), _CHUNK):
-        packed = pack_keys(coord_to_key(points[a:a + _CHUNK], resolution))
+        packed = pack_point_keys(points[a:a + _CHUNK], resolution)
         i = np.minimum(np.searchsorted(voxel_keys, packed), len(voxel_keys) - 1)
         out[a:a + _CHUNK] = np.where(voxel_keys[i] == packed, i, -1)
     return out

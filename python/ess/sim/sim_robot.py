@@ -31,7 +31,7 @@ import numpy as np
 from ess.config import Config
 from ess.control.interfaces import Cloud, Joy, NavProgress, NavStatus
 from ess.control.teleop import Teleop
-from ess.keys import coord_to_key, pack_keys
+from ess.keys import coord_to_key, pack_keys, pack_point_keys
 from ess.planning.grid2d import FREE, OCCUPIED
 from ess.pointcloud import downsample
 from ess.sim.clouds import PlyWriter
@@ -324,7 +324,8 @@ class SimRobot:
             self.tls_ply.append(points, ids, scan=self.tls_scans)
         self.tls_scans += 1
         if len(points):  # the gathered TLS data, as the voxels its points fall in
-            keys = pack_keys(coord_to_key(points, self.truth.resolution))
+            # unique first: the union then sorts two short lists, not 10^7 keys again
+            keys = np.unique(pack_point_keys(points, self.truth.resolution))
             self.tls_keys = np.union1d(self.tls_keys, keys)
         self._scan_end = self.body.t + self.config.tls.scan_duration_s
         return {"x_true": x, "y_true": y, "points": len(points)}
