@@ -141,3 +141,37 @@ def test_world_index_command_writes_it_for_an_old_folder(world):
     r = subprocess.run([sys.executable, "-m", "ess.cli", "world", "index", str(world / "no")],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and "not a world folder" in r.stderr
+
+
+def fit_surfels_before(points, voxel, n_voxels):
+    """fit_surfels as it was before it went column by column (the reference)."""
+    ok = voxel >= 0
+    p, v = np.asarray(points, np.float64)[ok], voxel[ok]
+    count = np.bincount(v, minlength=n_voxels).astype(np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sums = np.stack([np.bincount(v, p[:, i], n_voxels) for i in range(3)], 1)
+        centroid = sums / count[:, None]
+    d = p - centroid[v]
+    cov = np.empty((n_voxels, 3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            cov[:, i, j] = cov[:, j, i] = np.bincount(v, d[:, i] * d[:, j], n_voxels)
+    enough = count >= 3
+    normal = np.full((n_voxels, 3), np.nan)
+    normal[enough] = np.linalg.eigh(cov[enough])[1][:, :, 0]
+    return centroid, normal
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_surfels_column_by_column_equal_the_formula_before(dtype):
+    rng = np.random.default_rng(2)
+    n_voxels = 400
+    voxel = rng.integers(-1, n_voxels, 20000).astype(np.int32)
+    voxel[voxel == 7] = 8  # voxel 7 empty
+    voxel[:2][voxel[:2] >= 0] = 9
+    points = (rng.normal(size=(20000, 3)) * 0.03 + 40.0).astype(dtype)
+    for vox in (voxel, np.abs(voxel)):  # with and without points outside every voxel
+        got, want = fit_surfels(points, vox, n_voxels), fit_surfels_before(points, vox, n_voxels)
+        np.testing.assert_array_equal(got[0], want[0])
+        np.testing.assert_array_equal(got[1], want[1])
+        assert np.isnan(got[0][7]).all() and np.isfinite(got[1][8]).all()

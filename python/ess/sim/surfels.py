@@ -23,16 +23,25 @@ def fit_surfels(points: np.ndarray, voxel: np.ndarray, n_voxels: int) -> tuple[n
 
     points: (N,3) reference points; voxel: (N,) the index of each point's voxel (-1: none)."""
     ok = voxel >= 0
-    p, v = np.asarray(points, np.float64)[ok], voxel[ok]
+    every = bool(ok.all())
+    v = voxel if every else voxel[ok]
+
+    def column(i: int) -> np.ndarray:  # one coordinate in float64: N values, not (N,3)
+        c = np.asarray(points[:, i], np.float64)
+        return c if every else c[ok]
+
     count = np.bincount(v, minlength=n_voxels).astype(np.float64)
     with np.errstate(invalid="ignore", divide="ignore"):
-        sums = np.stack([np.bincount(v, p[:, i], n_voxels) for i in range(3)], 1)
+        sums = np.stack([np.bincount(v, column(i), n_voxels) for i in range(3)], 1)
         centroid = sums / count[:, None]
-    d = p - centroid[v]  # centred first: the covariance of a 1 cm patch 50 m out stays exact
+    # Centred first: the covariance of a 1 cm patch 50 m out stays exact. Column by column,
+    # so 10^8 points need 3 float64 columns at a time, not four (N,3) arrays.
+    d = [column(i) - centroid[v, i] for i in range(3)]
     cov = np.empty((n_voxels, 3, 3))
     for i in range(3):
         for j in range(i, 3):
-            cov[:, i, j] = cov[:, j, i] = np.bincount(v, d[:, i] * d[:, j], n_voxels)
+            cov[:, i, j] = cov[:, j, i] = np.bincount(v, d[i] * d[j], n_voxels)
+    del d
     enough = count >= MIN_POINTS
     normal = np.full((n_voxels, 3), np.nan)
     _, vectors = np.linalg.eigh(cov[enough])  # eigenvalues ascending: column 0 is the normal
