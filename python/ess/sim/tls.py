@@ -23,6 +23,14 @@ zenith of a real rotating head (the exact mode has both). Where ρ_ref is lower 
 scanner's density, ρ_ref is the ceiling: the demo hall's 400 points/m² is reached by the
 BLK360 at 0.05° out to ≈ 57 m, so there almost every reference point in view is returned.
 The TLS is taken to turn a full 360° (h_fov is not applied in 'reverse').
+
+How 'reverse' is computed: at the thesis' 1 point/cm² the sample hall holds 8·10^7 reference
+points and a scan keeps 6–8·10^6 of them, so the per-point work runs in the C++ core in three
+passes (reverse_candidates: visible voxel, range and elevation window; _tls_thin; _tls_points:
+noisy points and ids), each in numpy's own arithmetic, while every random draw stays numpy's
+(random(M) for the thinning, then standard_normal in lidar.noisy_ranges): a scan, and with it
+the mission's random stream, is the one the numpy formula gave (tests/python/test_tls_select.py
+keeps that formula and compares). benchmarks/bench_tls.py measures both.
 """
 
 from __future__ import annotations
