@@ -175,3 +175,12 @@ def test_surfels_column_by_column_equal_the_formula_before(dtype):
         np.testing.assert_array_equal(got[0], want[0])
         np.testing.assert_array_equal(got[1], want[1])
         assert np.isnan(got[0][7]).all() and np.isfinite(got[1][8]).all()
+
+
+def test_index_arrays_are_memory_mapped_and_equal_the_npz(world):
+    w = GroundTruth.load(world)
+    vox = w.reference_voxels
+    assert isinstance(vox, np.memmap) and not vox.flags.writeable
+    with np.load(world / rindex.INDEX_NAME) as z:
+        for name in rindex.ARRAYS:
+            np.testing.assert_array_equal(w._index[name], z[name])

@@ -23,6 +23,8 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import struct
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -132,13 +134,31 @@ def write_reference_index(folder: str | Path) -> Path:
 
 
 class ReferenceIndex:
-    """A loaded reference_index.npz; its arrays are read from the file when first asked for."""
+    """A loaded reference_index.npz. Its arrays are memory-mapped, read-only, where the file
+    holds them uncompressed (as write_reference_index writes them): the 4 B per reference
+    point of reference_voxels are then pages of the page cache, read when touched, not an
+    anonymous copy (0.3 GB at 8·10^7 points); otherwise they are read on first use."""
 
     def __init__(self, path: Path, npz, density: float):
         self.path, self._npz, self.density = path, npz, density
 
     def __getitem__(self, name: str) -> np.ndarray:
-        return self._npz[name]
+        info = self._npz.zip.getinfo(f"{name}.npy")
+        if info.compress_type != zipfile.ZIP_STORED or info.file_size < 4096:
+            return self._npz[name]
+        with open(self.path, "rb") as f:  # the member's .npy lies in the zip as it is
+            f.seek(info.header_offset)
+            local = f.read(30)  # the local file header: its name and extra field follow
+            name_len, extra_len = struct.unpack("<HH", local[26:30])
+            f.seek(info.header_offset + 30 + name_len + extra_len)
+            version = np.lib.format.read_magic(f)
+            read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0) else
+                           np.lib.format.read_array_header_2_0)
+            shape, fortran, dtype = read_header(f)
+            offset = f.tell()
+        if dtype.hasobject or not shape or 0 in shape:
+            return self._npz[name]
+        return np.memmap(self.path, dtype, "r", offset, shape, order="F" if fortran else "C")
 
 
 def load_reference_index(folder: str | Path, resolution: float) -> ReferenceIndex | None:
