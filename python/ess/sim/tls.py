@@ -23,6 +23,14 @@ zenith of a real rotating head (the exact mode has both). Where ρ_ref is lower 
 scanner's density, ρ_ref is the ceiling: the demo hall's 400 points/m² is reached by the
 BLK360 at 0.05° out to ≈ 57 m, so there almost every reference point in view is returned.
 The TLS is taken to turn a full 360° (h_fov is not applied in 'reverse').
+
+How 'reverse' is computed: at the thesis' 1 point/cm² the sample hall holds 8·10^7 reference
+points and a scan keeps 6–8·10^6 of them, so the per-point work runs in the C++ core in three
+passes (reverse_candidates: visible voxel, range and elevation window; _tls_thin; _tls_points:
+noisy points and ids), each in numpy's own arithmetic, while every random draw stays numpy's
+(random(M) for the thinning, then standard_normal in lidar.noisy_ranges): a scan, and with it
+the mission's random stream, is the one the numpy formula gave (tests/python/test_tls_select.py
+keeps that formula and compares). benchmarks/bench_tls.py measures both.
 """
 
 from __future__ import annotations
@@ -34,7 +42,7 @@ import numpy as np
 from ess.config import ScannerConfig
 from ess.planning.visibility import tls_visibility
 from ess.sim.clouds import NO_OBJECT
-from ess.sim.lidar import azimuths, directions, elevations, measure, surface_hits
+from ess.sim.lidar import azimuths, directions, elevations, measure, noisy_ranges, surface_hits
 
 if TYPE_CHECKING:
     from ess.sim.ground_truth import GroundTruth
@@ -46,6 +54,45 @@ EXACT_CHUNK_RAYS = 1_000_000  # rays per cast in exact mode: bounds the temporar
 class TlsScan(NamedTuple):
     points: np.ndarray  # (N,3) float64, world frame
     object_ids: np.ndarray  # (N,) int32: reference ids (exact: the voxel's majority id)
+
+
+def elevation_deg(d: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Elevation in degrees of the offsets d (N,3) of range r (N,) (the formula the core's
+    selection reproduces, and decides its borderline points with)."""
+    return np.degrees(np.arcsin(np.clip(d[:, 2] / np.maximum(r, 1e-12), -1.0, 1.0)))
+
+
+def _reference_arrays(world: GroundTruth) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(points, object ids, voxel of each point) in the dtypes the core reads in place:
+    float32 or float64, int32, int32 (a world in memory may hold others; they are copied)."""
+    points, ids, voxels = world.reference_points, world.reference_ids, world.reference_voxels
+    if points.dtype not in (np.float32, np.float64):
+        points = points.astype(np.float64)
+    return points, ids.astype(np.int32, copy=False), voxels.astype(np.int32, copy=False)
+
+
+def reverse_candidates(world: GroundTruth, o: np.ndarray, visible: np.ndarray,
+                       cfg: ScannerConfig, threads: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(indices (M,) int64 ascending, ranges (M,) float64) of the reference points in the
+    visible voxels within the range and elevation window seen from o, before thinning.
+
+    The C++ core makes one pass over the reference (its float32 points read in place) in
+    numpy's arithmetic; the rare points within 1e-9° of an elevation edge are decided here,
+    by elevation_deg itself, so the selection is the numpy formula's exactly."""
+    from ess import _core
+
+    points, _, voxels = _reference_arrays(world)
+    sel, r, border = _core._tls_candidates(
+        points, voxels, np.asarray(visible, np.int64), len(world.voxel_centres),
+        np.asarray(o, np.float64), cfg.min_range_m, cfg.max_range_m, cfg.v_min_deg,
+        cfg.v_max_deg, threads=threads)
+    if len(border):
+        d = points[sel[border]].astype(np.float64) - o
+        el = elevation_deg(d, r[border])
+        out = border[(el < cfg.v_min_deg) | (el > cfg.v_max_deg)]
+        if len(out):
+            sel, r = np.delete(sel, out), np.delete(r, out)
+    return sel, r
 
 
 class TlsModel:
@@ -86,27 +133,22 @@ class TlsModel:
                                                                                         rng)
 
     def _reverse(self, world: GroundTruth, o: np.ndarray, rng) -> TlsScan:
+        from ess import _core
+
         cfg = self.config
         nadir = 90.0 + cfg.v_min_deg if cfg.v_min_deg > -90.0 else 0.0  # the blind cone below
         visible = tls_visibility(world.dense, o[None], world.voxel_centres, cfg.min_range_m,
                                  cfg.max_range_m, nadir, progress=False)[0]
-        seen = np.zeros(len(world.voxel_centres) + 1, bool)  # the extra False: index -1
-        seen[visible] = True
-        sel = np.flatnonzero(seen[world.reference_voxels])
-        d = world.reference_points[sel].astype(np.float64) - o
-        r = np.linalg.norm(d, axis=1)
-        el = np.degrees(np.arcsin(np.clip(d[:, 2] / np.maximum(r, 1e-12), -1.0, 1.0)))
-        ok = ((r >= cfg.min_range_m) & (r <= cfg.max_range_m)
-              & (el >= cfg.v_min_deg) & (el <= cfg.v_max_deg))
-        sel, d, r = sel[ok], d[ok], r[ok]
+        sel, r = reverse_candidates(world, o, visible, cfg, self.threads)
         draw = rng if rng is not None else np.random.default_rng(0)
-        keep = draw.random(len(r)) < self.density_at(r) / world.reference_density
-        sel, d, r = sel[keep], d[keep], r[keep]
-        if rng is None:  # the reference points themselves, bit for bit
-            points, kept = o + d, slice(None)
-        else:
-            points, kept = measure(o, d / r[:, None], r, cfg, rng)
-        return TlsScan(points, world.reference_ids[sel[kept]].astype(np.int32))
+        a_h, a_v = np.radians(cfg.h_step_deg), np.radians(cfg.v_step_deg)  # as density_at
+        sel, r = _core._tls_thin(sel, r, draw.random(len(r)), a_h, a_v,
+                                 world.reference_density)
+        # rng None: the reference points themselves, bit for bit
+        measured = None if rng is None else noisy_ranges(r, cfg, rng)
+        points, ids, _ = _reference_arrays(world)
+        return TlsScan(*_core._tls_points(points, ids, sel, r, measured, o, cfg.min_range_m,
+                                          cfg.max_range_m))
 
     def _exact(self, world: GroundTruth, o: np.ndarray, rng) -> TlsScan:
         rows = max(1, EXACT_CHUNK_RAYS // max(1, len(self._az)))
