@@ -125,7 +125,9 @@ void walkRays(const octomap::OcTree& tree, const octomap::point3d& o, const RayE
             [&](auto D, int step) {
               r[D] += step;
               bit += step * stride[D];
-              return uint64_t(r[D]) < n[D];
+              if (uint64_t(r[D]) < n[D]) return true;
+              sink.stray = true;  // left the box: the cloud is redone by vector
+              return false;
             },
             [&] { BitSink::set(sink.free_bits, bit); });
       }
