@@ -105,6 +105,25 @@ def world_sizes(world_dir: Path, mission_dir: Path) -> dict:
     }
 
 
+def stage_totals(mission_dir: Path, wall_s: float) -> dict:
+    """Where the mission's wall time went: the journal's decision and static-update compute
+    times summed; the PK plan's time from file times (plan/plan.yaml is written when the
+    plan is done, the mission's last file when it ends: an estimate to about a second); the
+    rest is the drive itself (LiDAR clouds into the dynamic model, TLS scans, scores, files).
+    """
+    from ess.journal import read_journal
+
+    events = read_journal(mission_dir / "journal.jsonl")
+    decisions = sum(e["compute_s"] for e in events if e["event"] == "decision")
+    updates = sum(e["compute_s"] for e in events if e["event"] == "static_update")
+    end = max(p.stat().st_mtime for p in mission_dir.iterdir() if p.is_file())
+    plan = mission_dir / "plan" / "plan.yaml"
+    pk = wall_s - (end - plan.stat().st_mtime) if plan.is_file() else 0.0
+    rest = wall_s - decisions - updates - pk
+    return {"decision_total_s": round(decisions, 1), "static_update_total_s": round(updates, 1),
+            "pk_plan_s": round(max(pk, 0.0), 1), "rest_s": round(rest, 1)}
+
+
 def own_process(world: Path, out: Path, pk_sps: int, sps: int) -> dict:
     """bench_nbs.mission() in a fresh process of this script; its error message if refused."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -132,6 +151,7 @@ def measure(row: Row, world_dir: Path, pk_sps: int, sps: int) -> dict:
         return {**result, "error": f"mission: {r['error']}"}
     result.update(r)
     result.update(world_sizes(world, out))
+    result.update(stage_totals(out, r["mission_wall_s"]))
     result["wall_per_sp_s"] = round(r["mission_wall_s"] / r["scans"], 1) if r["scans"] else None
     return result
 
@@ -150,9 +170,11 @@ def table_line(name: str, r: dict) -> tuple:
 
 
 def print_table(report: dict) -> None:
-    print(" | ".join(HEADER))
+    """The rows as a Markdown table (as docs/cost_growth.md shows it)."""
+    print("| " + " | ".join(HEADER) + " |")
+    print("|" + "---|" * len(HEADER))
     for name, r in report["rows"].items():
-        print(" | ".join(str(c) for c in table_line(name, r)))
+        print("| " + " | ".join(str(c) for c in table_line(name, r)) + " |")
 
 
 def main() -> int:
@@ -167,6 +189,8 @@ def main() -> int:
                         help=f"and the hall at 0.1 m with {THESIS_ROW.density:,.0f} points/m²")
     parser.add_argument("--hall10k", type=Path, metavar="WORLD_DIR",
                         help="a built thesis-density hall to reuse (with --thesis)")
+    parser.add_argument("--table-from", type=Path, metavar="JSON",
+                        help="print the table of an earlier run's --json and stop")
     parser.add_argument("--world", type=Path, help=argparse.SUPPRESS)  # a row's own process
     parser.add_argument("--one", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -182,6 +206,12 @@ def main() -> int:
     if args.hall10k is not None and not world_complete(args.hall10k):
         parser.error(f"--hall10k {args.hall10k}: not a complete world folder")
 
+    if args.table_from is not None:
+        try:
+            print_table(json.loads(args.table_from.read_text()))
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            parser.error(f"--table-from {args.table_from}: not a bench_scaling result ({err})")
+        return 0
     if args.one:
         result = mission(args.world, args.one, args.pk_sps, args.sps)
         write_json(args.json, result)
