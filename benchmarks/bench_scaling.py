@@ -133,7 +133,9 @@ def own_process(world: Path, out: Path, pk_sps: int, sps: int) -> dict:
                                "--sps", str(sps)], stderr=subprocess.PIPE, text=True)
         if proc.returncode != 0:
             lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
-            return {"error": lines[-1] if lines else f"exit status {proc.returncode}"}
+            status = (f"killed by signal {-proc.returncode}" if proc.returncode < 0
+                      else f"exit status {proc.returncode}")
+            return {"error": lines[-1] if lines else status}
         return json.loads(result.read_text())
 
 
