@@ -135,7 +135,7 @@ def own_process(world: Path, out: Path, pk_sps: int, sps: int) -> dict:
             lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
             status = (f"killed by signal {-proc.returncode}" if proc.returncode < 0
                       else f"exit status {proc.returncode}")
-            return {"error": lines[-1] if lines else status}
+            return {"error": lines[-1] if lines and proc.returncode > 0 else status}
         return json.loads(result.read_text())
 
 
