@@ -214,6 +214,16 @@ std::vector<uint64_t> sortedUnion(std::vector<VectorSink>& sinks, bool occupied)
   return out;
 }
 
+// The level from which a descent for key k can go on along the cached path of the previous
+// key `last` (levels path[0 .. valid-1] cached): the levels both keys share; 0 when nothing
+// is cached.
+unsigned resumeDepth(const OcTreeKey& k, const OcTreeKey& last, unsigned valid, unsigned depth) {
+  if (valid == 0) return 0;
+  const unsigned diff = unsigned((k[0] ^ last[0]) | (k[1] ^ last[1]) | (k[2] ^ last[2]));
+  const unsigned shared = diff ? depth - (32 - __builtin_clz(diff)) : depth;
+  return std::min(shared, valid - 1);
+}
+
 // Finds the leaf of a key at the finest depth, reusing the path of the previous key: keys in
 // raster order share most of it, so a lookup descends a level or two, not sixteen.
 class LeafFinder {
@@ -222,12 +232,8 @@ class LeafFinder {
 
   // nullptr when the voxel does not exist at the finest depth (new, or inside a pruned node).
   OcTreeNode* find(const OcTreeKey& k) {
-    unsigned d = 0;
-    if (valid_ > 0) {
-      const unsigned diff = unsigned((k[0] ^ last_[0]) | (k[1] ^ last_[1]) | (k[2] ^ last_[2]));
-      const unsigned shared = diff ? depth_ - (32 - __builtin_clz(diff)) : depth_;
-      d = std::min(shared, valid_ - 1);
-    } else {
+    unsigned d = resumeDepth(k, last_, valid_, depth_);
+    if (valid_ == 0) {
       path_[0] = tree_.getRoot();
       if (path_[0] == nullptr) return nullptr;
     }
@@ -272,14 +278,8 @@ class LeafMaker {
       valid_ = 0;
       return tree_.updateNode(k, hit_, true);
     }
-    unsigned d = 0;
-    if (valid_ > 0) {
-      const unsigned diff = unsigned((k[0] ^ last_[0]) | (k[1] ^ last_[1]) | (k[2] ^ last_[2]));
-      const unsigned shared = diff ? depth_ - (32 - __builtin_clz(diff)) : depth_;
-      d = std::min(shared, valid_ - 1);
-    } else {
-      path_[0] = tree_.getRoot();
-    }
+    unsigned d = resumeDepth(k, last_, valid_, depth_);
+    if (valid_ == 0) path_[0] = tree_.getRoot();
     last_ = k;
     bool created = false;
     for (; d < depth_; ++d) {
