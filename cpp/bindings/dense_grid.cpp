@@ -47,6 +47,10 @@ void define_dense_grid(py::module_& m) {
              a.attr("setflags")(false);
              return a;
            })
+      .def("centers", &DenseGrid::centers, py::arg("state"),
+           py::call_guard<py::gil_scoped_release>(),
+           "(N, 3) centres of the voxels in `state`, x fastest, then y, then z (float32 "
+           "coordinates as OctoMap's keyToCoord gives them, held as float64).")
       .def(
           "states",
           [](const DenseGrid& g, const ess::PointsRef& points) {

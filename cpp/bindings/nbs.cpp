@@ -54,12 +54,12 @@ void define_nbs(py::module_& m) {
       "_approximate_static",
       [](ess::OccupancyMap& static_map, const ess::DenseGrid& dynamic_grid,
          const ess::PointsRef& dynamic_occupied, const Eigen::Vector3d& position, double min_range,
-         double max_range, double nadir_deg, int threads) {
+         double max_range, double nadir_deg, int threads, ess::DenseGrid* static_grid) {
         ess::ApproxStats s;
         {
           py::gil_scoped_release release;
           s = ess::approximateStatic(static_map, dynamic_grid, dynamic_occupied, position,
-                                     min_range, max_range, nadir_deg, threads);
+                                     min_range, max_range, nadir_deg, threads, static_grid);
         }
         py::dict d;
         d["visible"] = s.visible;
@@ -69,7 +69,9 @@ void define_nbs(py::module_& m) {
       },
       py::arg("static_map"), py::arg("dynamic_grid"), py::arg("dynamic_occupied"),
       py::arg("position"), py::arg("min_range"), py::arg("max_range"), py::arg("nadir_deg") = 0.0,
-      py::arg("threads") = 0);
+      py::arg("threads") = 0, py::arg("static_grid") = nullptr,
+      "static_grid: None, or a DenseGrid.from_map of static_map as it is, brought up to date "
+      "in place (equal to a fresh from_map with its padding).");
   m.def("_erase_along_rays", &ess::eraseAlongRays, py::arg("dynamic_map"), py::arg("origin"),
         py::arg("points"), py::arg("max_range") = -1.0, py::arg("threads") = 0,
         py::call_guard<py::gil_scoped_release>());

@@ -52,38 +52,57 @@ uint8_t DenseGrid::clearance(const octomap::OcTreeKey& key, bool ignore_unknown)
       int(key[0]) - min_key_[0], int(key[1]) - min_key_[1], int(key[2]) - min_key_[2])];
 }
 
-DenseGrid DenseGrid::fromMap(const OccupancyMap& map, int padding, bool clearance) {
-  const octomap::OcTree& tree = map.tree();
-  const std::vector<LeafRef> parts = walkParts(tree);
-  std::array<int, 3> lo{65535, 65535, 65535}, hi{-1, -1, -1};
-#pragma omp parallel
-  {
-    std::array<int, 3> my_lo = lo, my_hi = hi;
-#pragma omp for schedule(dynamic, 4) nowait
-    for (size_t p = 0; p < parts.size(); ++p)
-      walkLeaves(tree, parts[p], [&](const LeafRef& leaf) {
-        for (int d = 0; d < 3; ++d) {
-          my_lo[d] = std::min(my_lo[d], int(leaf.key[d]));
-          my_hi[d] = std::max(my_hi[d], int(leaf.key[d]) + leaf.span(tree) - 1);
-        }
-      });
-#pragma omp critical
-    for (int d = 0; d < 3; ++d)
-      lo[d] = std::min(lo[d], my_lo[d]), hi[d] = std::max(hi[d], my_hi[d]);
+namespace {
+
+// fromMap's box: the leaves' box grown by `padding` (kept inside keys 1..65534); dims all 0
+// for a map without leaves.
+void mapBox(const octomap::OcTree& tree, int padding, octomap::OcTreeKey& min_key,
+            std::array<int, 3>& dims) {
+  std::array<int, 3> lo, hi;
+  leafKeyBox(tree, lo, hi);
+  if (hi[0] < 0) {
+    min_key = octomap::OcTreeKey(kKeyCenter, kKeyCenter, kKeyCenter), dims = {0, 0, 0};
+    return;
   }
-  if (hi[0] < 0)
-    return DenseGrid(tree.getResolution(), octomap::OcTreeKey(kKeyCenter, kKeyCenter, kKeyCenter),
-                     {0, 0, 0});
-  octomap::OcTreeKey min_key;
-  std::array<int, 3> dims;
   for (int d = 0; d < 3; ++d) {
     const int a = std::max(1, lo[d] - padding), b = std::min(65534, hi[d] + padding);
     min_key[d] = octomap::key_type(a);
     dims[d] = b - a + 1;
   }
+}
+
+}  // namespace
+
+DenseGrid DenseGrid::fromMap(const OccupancyMap& map, int padding, bool clearance) {
+  const octomap::OcTree& tree = map.tree();
+  octomap::OcTreeKey min_key;
+  std::array<int, 3> dims;
+  mapBox(tree, padding, min_key, dims);
   DenseGrid grid(tree.getResolution(), min_key, dims);
-  grid.update(map, clearance);
+  grid.padding_ = padding;
+  if (dims[0] > 0) grid.update(map, clearance);
   return grid;
+}
+
+void DenseGrid::growTo(const OccupancyMap& map) {
+  octomap::OcTreeKey min_key;
+  std::array<int, 3> dims;
+  mapBox(map.tree(), padding_, min_key, dims);
+  if (min_key == min_key_ && dims == dims_) return;
+  DenseGrid grown(resolution(), min_key, dims);
+  grown.padding_ = padding_;
+  int a[3], b[3];  // the overlap, in keys
+  for (int d = 0; d < 3; ++d) {
+    a[d] = std::max(int(min_key[d]), int(min_key_[d]));
+    b[d] = std::min(int(min_key[d]) + dims[d], int(min_key_[d]) + dims_[d]);
+  }
+  if (a[0] < b[0] && a[1] < b[1] && a[2] < b[2])
+    for (int z = a[2]; z < b[2]; ++z)
+      for (int y = a[1]; y < b[1]; ++y) {
+        const octomap::OcTreeKey from(a[0], y, z);
+        std::copy_n(&data_[index(from)], b[0] - a[0], &grown.data_[grown.index(from)]);
+      }
+  *this = std::move(grown);
 }
 
 void DenseGrid::update(const OccupancyMap& map, bool clearance) {
@@ -127,6 +146,33 @@ std::vector<int8_t> DenseGrid::states(const PointsRef& points) const {
     octomap::OcTreeKey key;
     const octomap::point3d p(float(points(i, 0)), float(points(i, 1)), float(points(i, 2)));
     if (std::isfinite(p.x() + p.y() + p.z()) && coordToKeyChecked(p, key)) out[i] = state(key);
+  }
+  return out;
+}
+
+Points DenseGrid::centers(int8_t state) const {
+  // One z slice per task, counted first, so that the rows come out in slice order.
+  std::vector<size_t> per_slice(dims_[2] + 1, 0);
+  const size_t slice = size_t(dims_[0]) * dims_[1];
+#pragma omp parallel for schedule(static)
+  for (int z = 0; z < dims_[2]; ++z)
+    per_slice[z + 1] =
+        std::count(data_.begin() + z * slice, data_.begin() + (z + 1) * slice, state);
+  for (int z = 0; z < dims_[2]; ++z) per_slice[z + 1] += per_slice[z];
+  Points out(per_slice[dims_[2]], 3);
+#pragma omp parallel for schedule(static)
+  for (int z = 0; z < dims_[2]; ++z) {
+    size_t row = per_slice[z], i = z * slice;
+    const float cz = float(keys_.keyToCoord(octomap::key_type(min_key_[2] + z)));
+    for (int y = 0; y < dims_[1]; ++y) {
+      const float cy = float(keys_.keyToCoord(octomap::key_type(min_key_[1] + y)));
+      for (int x = 0; x < dims_[0]; ++x, ++i)
+        if (data_[i] == state) {
+          out(row, 0) = float(keys_.keyToCoord(octomap::key_type(min_key_[0] + x)));
+          out(row, 1) = cy;
+          out(row++, 2) = cz;
+        }
+    }
   }
   return out;
 }

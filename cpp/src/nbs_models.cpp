@@ -180,12 +180,30 @@ size_t writeFree(octomap::OcTree& tree, octomap::OcTreeNode* node, octomap::OcTr
   return n;
 }
 
+// The static map's snapshot after approximateStatic's writes: the visible voxels became
+// occupied, the marked ones free (level 0 of the mask: 3), nothing else changed.
+void updateSnapshot(DenseGrid& grid, const OccupancyMap& static_map,
+                    const std::vector<int64_t>& visible, const PointsRef& dynamic_occupied,
+                    const BlockMask::Level& m) {
+  const bool clearance = grid.hasClearance();
+  grid.growTo(static_map);
+  const octomap::OcTree& tree = static_map.tree();
+  for (const int64_t i : visible)
+    grid.set(tree.coordToKey(toPoint(dynamic_occupied.row(i))), kOccupied);
+  const uint8_t* f = m.f.data();
+  for (int z = 0; z < m.n[2]; ++z)
+    for (int y = 0; y < m.n[1]; ++y)
+      for (int x = 0; x < m.n[0]; ++x, ++f)
+        if (*f == 3) grid.set(octomap::OcTreeKey(m.lo[0] + x, m.lo[1] + y, m.lo[2] + z), kFree);
+  if (clearance) grid.refreshClearance();
+}
+
 }  // namespace
 
 ApproxStats approximateStatic(OccupancyMap& static_map, const DenseGrid& dynamic_grid,
                               const PointsRef& dynamic_occupied, const Eigen::Vector3d& position,
                               double min_range, double max_range, double nadir_exclusion_deg,
-                              int threads) {
+                              int threads, DenseGrid* static_grid) {
   octomap::OcTree& tree = static_map.tree();
   if (std::abs(tree.getResolution() - dynamic_grid.resolution()) > 1e-12)
     throw std::invalid_argument("approximateStatic: static and dynamic resolutions differ");
@@ -235,6 +253,8 @@ ApproxStats approximateStatic(OccupancyMap& static_map, const DenseGrid& dynamic
   const int root_base[3] = {0, 0, 0};
   stats.newly_free = writeFree(tree, tree.getRoot(), nullptr, 0, root_base, 16, mask, free);
   tree.updateInnerOccupancy();
+  if (static_grid != nullptr)
+    updateSnapshot(*static_grid, static_map, visible, dynamic_occupied, m);
   return stats;
 }
 

@@ -170,3 +170,8 @@ class DenseGrid(_RayCasting):
     def states(self, points) -> np.ndarray:
         return self._raw.states(as_points(points))
 
+    def occupied_centers(self) -> np.ndarray:
+        """(N, 3) centres of the occupied voxels: the map's occupied_centers() as of the
+        snapshot, in the grid's order (x fastest, then y, then z), at a fraction of the cost."""
+        return self._raw.centers(OCCUPIED)
+

@@ -1,11 +1,14 @@
 // DenseGrid traversal against OctoMap's own castRay / computeRayKeys on real maps.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "ess/dense_grid.hpp"
 #include "ess/keys.hpp"
@@ -113,6 +116,43 @@ TEST(DenseGrid, SnapshotCountsMatchTheMap) {
   EXPECT_EQ(grid.count(ess::kFree), size_t(map.freeCenters().rows()));
   for (int d = 0; d < 3; ++d) EXPECT_EQ(grid.dims()[d], 11 + 4);  // -0.05..1.05 plus padding
 }
+
+// The snapshot's box is the leaves' box found by OctoMap's own leaf iterator (plus padding),
+// and its occupied centres are the map's, as float32 coordinates, in another order.
+void compareBoxAndCentres(const std::string& name) {
+  const std::string path = std::string(ESS_DATA_DIR) + "/real/octomap/" + name;
+  if (!std::ifstream(path).good()) GTEST_SKIP() << "real data absent: " << path;
+  const OccupancyMap map = OccupancyMap::read(path);
+  const octomap::OcTree& tree = map.tree();
+  int lo[3] = {65535, 65535, 65535}, hi[3] = {-1, -1, -1};
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    const int span = 1 << (tree.getTreeDepth() - it.getDepth());
+    for (int d = 0; d < 3; ++d) {
+      const int first = int(it.getKey()[d]) & ~(span - 1);
+      lo[d] = std::min(lo[d], first), hi[d] = std::max(hi[d], first + span - 1);
+    }
+  }
+  const DenseGrid grid = DenseGrid::fromMap(map, 1);
+  for (int d = 0; d < 3; ++d) {
+    EXPECT_EQ(int(grid.minKey()[d]), lo[d] - 1);
+    EXPECT_EQ(grid.dims()[d], hi[d] - lo[d] + 3);
+  }
+  auto sorted = [](const ess::Points& p) {
+    std::vector<std::array<float, 3>> rows(p.rows());
+    for (Eigen::Index i = 0; i < p.rows(); ++i)
+      rows[i] = {float(p(i, 0)), float(p(i, 1)), float(p(i, 2))};
+    std::sort(rows.begin(), rows.end());
+    return rows;
+  };
+  const ess::Points from_grid = grid.centers(ess::kOccupied);
+  ASSERT_GT(from_grid.rows(), 1000);
+  for (Eigen::Index i = 0; i < from_grid.rows(); ++i)  // float32 values, held as double
+    for (int d = 0; d < 3; ++d) ASSERT_EQ(double(float(from_grid(i, d))), from_grid(i, d));
+  EXPECT_EQ(sorted(from_grid), sorted(map.occupiedCenters()));
+}
+
+TEST(DenseGrid, BoxAndOccupiedCentresAsTheMapsOnGeb079) { compareBoxAndCentres("geb079.bt"); }
+TEST(DenseGrid, BoxAndOccupiedCentresAsTheMapsOnFr078) { compareBoxAndCentres("fr_078_tidyup.bt"); }
 
 TEST(DenseGrid, RayThroughUnknownStopsUnlessIgnored) {
   OccupancyMap map(0.1);

@@ -104,3 +104,34 @@ def test_eraser_removes_person_between_sensor_and_wall():
     assert (dynamic.states(wall) == OCCUPIED).all()
     assert (dynamic.states(behind) == OCCUPIED).all()
     assert nbs_core.erase_along_rays(dynamic, origin, np.empty((0, 3)), 30.0) == 0
+
+
+def test_static_snapshot_kept_current_equals_a_fresh_one(real_map):
+    """approximate_static's in-place update of the static snapshot, on a real map as the
+    dynamic model: after each of several scans (the box growing, occupied voxels of an
+    earlier state shed) it equals a fresh from_map, states and rays alike."""
+    dynamic = OccupancyMap.read(real_map("geb079.bt"))
+    dynamic_grid = DenseGrid.from_map(dynamic)
+    rng = np.random.default_rng(3)
+    free = dynamic.free_centers()
+    static = OccupancyMap(dynamic.resolution)
+    stale = free[rng.choice(len(free), 200, replace=False)]
+    static.set_occupied(stale)  # occupied air of an earlier state: the rays shed it
+    snapshot = DenseGrid.from_map(static)
+    grew = False
+    tls = load_config().tls
+    dirs = rng.normal(size=(3000, 3))
+    for pos in free[rng.choice(len(free), 3, replace=False)]:
+        before = snapshot.dims
+        nbs_core.approximate_static(static, dynamic, pos, tls, dynamic_grid=dynamic_grid,
+                                    static_grid=snapshot)
+        fresh = DenseGrid.from_map(static)
+        grew |= snapshot.dims != before
+        assert np.array_equal(snapshot.min_key, fresh.min_key) and snapshot.dims == fresh.dims
+        assert np.array_equal(snapshot.array(), fresh.array())
+        for ignore_unknown in (False, True):
+            a = snapshot.cast_rays(pos, dirs, 30.0, ignore_unknown)
+            b = fresh.cast_rays(pos, dirs, 30.0, ignore_unknown)
+            assert all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert grew
+    assert (snapshot.states(stale) == FREE).sum() > 0

@@ -27,6 +27,13 @@ class DenseGrid {
   static DenseGrid fromMap(const OccupancyMap& map, int padding = 1, bool clearance = true);
   // Re-reads the states of the map's voxels that fall inside this grid.
   void update(const OccupancyMap& map, bool clearance = true);
+  // After the map grew: this grid over the box fromMap would now give it (the map's leaves,
+  // grown by this grid's padding), states copied where the boxes overlap and unknown in the
+  // new part. For a writer that then set()s every voxel it changed, so that the grid equals
+  // a fresh fromMap without reading the tree again. The clearance fields are then stale.
+  void growTo(const OccupancyMap& map);
+  int padding() const { return padding_; }
+  bool hasClearance() const { return clearance_valid_; }
 
   double resolution() const { return keys_.resolution(); }
   const KeySpace& keys() const { return keys_; }
@@ -58,6 +65,10 @@ class DenseGrid {
   // Clearance (see clearance.hpp) of a voxel for rays that ignore / stop at unknown space.
   uint8_t clearance(const octomap::OcTreeKey& key, bool ignore_unknown) const;
   std::vector<int8_t> states(const PointsRef& points) const;
+  // Centres of the voxels in `state`, x fastest, then y, then z; each as OctoMap's float
+  // keyToCoord gives it (what OccupancyMap::occupiedCenters returns, in another order). A
+  // scan of the flat array: far cheaper than walking the tree the grid was made from.
+  Points centers(int8_t state) const;
 
   // Same contract as OccupancyOcTreeBase::castRay: true and `end` = centre of the first
   // occupied voxel; false on unknown (unless ignore_unknown), beyond max_range (>0) or when
@@ -97,6 +108,7 @@ class DenseGrid {
   octomap::OcTreeKey min_key_;
   std::array<int, 3> dims_;
   std::vector<int8_t> data_;
+  int padding_ = 0;  // fromMap's: voxels beyond the map's leaves on each side
   // Per brick of 4 x 4 x 4 voxels, the smallest chessboard distance (in voxels) from its voxels
   // to the nearest voxel that stops a ray: occupied only (for ignore_unknown) / occupied,
   // unknown or outside the grid. Per brick, not per voxel, so that the field stays in cache:

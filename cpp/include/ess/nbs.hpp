@@ -65,11 +65,14 @@ struct ApproxStats {
 // except voxels occupied in the static map or in the dynamic grid (see nbs_models.cpp). Free
 // space is written as the largest aligned blocks (pruned nodes), not voxel by voxel.
 // Several positions at once (the batch after the PK SPs) = this call once per position; the
-// result does not depend on their order. A DenseGrid of the static map is stale afterwards.
+// result does not depend on their order. Any DenseGrid of the static map is stale afterwards
+// but `static_grid`: when given, a fromMap snapshot of static_map as it was, it is brought up
+// to date in place (grown, the written voxels set, its clearance fields refreshed if it had
+// them), equal to a fresh fromMap with the same padding at a fraction of its cost.
 ApproxStats approximateStatic(OccupancyMap& static_map, const DenseGrid& dynamic_grid,
                               const PointsRef& dynamic_occupied, const Eigen::Vector3d& position,
                               double min_range, double max_range, double nadir_exclusion_deg,
-                              int threads = 0);
+                              int threads = 0, DenseGrid* static_grid = nullptr);
 
 // Dynamic-object eraser (§3.4.3): for each new point (measured from `origin`, rays longer than
 // max_range > 0 cut there), the voxels occupied in the dynamic map that the ray traverses before

@@ -6,6 +6,8 @@
 // also some 2-3 times quicker than OctoMap's leaf iterator, which keeps an explicit stack.
 #include <octomap/OcTree.h>
 
+#include <algorithm>
+#include <array>
 #include <vector>
 
 namespace ess {
@@ -41,7 +43,33 @@ inline void collect(const octomap::OcTree& tree, const LeafRef& at, unsigned cut
     if (tree.nodeChildExists(at.node, i)) collect(tree, child(tree, at, i), cut, out);
 }
 
+inline void widenBox(const octomap::OcTree& tree, const LeafRef& at, std::array<int, 3>& lo,
+                     std::array<int, 3>& hi) {
+  const int span = at.span(tree);
+  bool inside = true;
+  for (int d = 0; d < 3; ++d)
+    inside = inside && int(at.key[d]) >= lo[d] && int(at.key[d]) + span - 1 <= hi[d];
+  if (inside) return;  // nothing under it can widen the box
+  if (!tree.nodeHasChildren(at.node)) {
+    for (int d = 0; d < 3; ++d)
+      lo[d] = std::min(lo[d], int(at.key[d])), hi[d] = std::max(hi[d], int(at.key[d]) + span - 1);
+    return;
+  }
+  for (unsigned i = 0; i < 8; ++i)
+    if (tree.nodeChildExists(at.node, i)) widenBox(tree, child(tree, at, i), lo, hi);
+}
+
 }  // namespace detail
+
+// The box [lo, hi] of finest keys the tree's leaves cover; hi[0] < 0 when it has none. Exact,
+// and cheap: a subtree that lies inside the box found so far is never entered, so only the
+// subtrees along the box's faces are read, not the millions of leaves inside.
+inline void leafKeyBox(const octomap::OcTree& tree, std::array<int, 3>& lo,
+                       std::array<int, 3>& hi) {
+  lo = {65535, 65535, 65535}, hi = {-1, -1, -1};
+  if (tree.getRoot() != nullptr)
+    detail::widenBox(tree, LeafRef{tree.getRoot(), octomap::OcTreeKey(0, 0, 0), 0}, lo, hi);
+}
 
 // The nodes at depth tree depth - kWalkSubtreeLevels, and the leaves above it, in order.
 inline std::vector<LeafRef> walkParts(const octomap::OcTree& tree) {

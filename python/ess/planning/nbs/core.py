@@ -61,26 +61,29 @@ def gains(static_grid: DenseGrid, candidates, directions, min_range: float, max_
 def approximate_static(static_map: OccupancyMap, dynamic_map: OccupancyMap, position,
                        scanner: Scanner, *, dynamic_grid: DenseGrid | None = None,
                        dynamic_occupied: np.ndarray | None = None,
-                       threads: int = 0) -> dict[str, int]:
+                       static_grid: DenseGrid | None = None, threads: int = 0) -> dict[str, int]:
     """One approximated static scan from `position` (the sensor, §3.4.3), in place.
 
     The dynamic model's voxels the TLS would see become occupied in static_map and the air
     the rays cross becomes free (voxels already occupied stay so). dynamic_grid and
-    dynamic_occupied (its occupied centres) may be passed in when already at hand; they must
-    be of dynamic_map as it is now. Returns {"visible", "newly_occupied", "newly_free"}.
-    A DenseGrid of static_map is stale afterwards.
+    dynamic_occupied (its occupied centres, in any order) may be passed in when already at
+    hand; they must be of dynamic_map as it is now. Returns {"visible", "newly_occupied",
+    "newly_free"}. A DenseGrid of static_map is stale afterwards, but static_grid: a from_map
+    snapshot of static_map as it is now, when given, is brought up to date in place (the same
+    grid as a fresh from_map with its padding, without reading the tree again).
     """
     if dynamic_grid is None:
         dynamic_grid = DenseGrid.from_map(dynamic_map)
-    if dynamic_occupied is None:
-        dynamic_occupied = dynamic_map.occupied_centers()
+    if dynamic_occupied is None:  # the snapshot's: the same voxels, read without the tree
+        dynamic_occupied = dynamic_grid.occupied_centers()
     pos = as_points(position, "position")
     if len(pos) != 1:
         raise ValueError(f"position must be one point, got {len(pos)}")
     return _core._approximate_static(static_map._raw, dynamic_grid._raw,
                                      as_points(dynamic_occupied, "dynamic_occupied"), pos[0],
                                      scanner.min_range_m, scanner.max_range_m,
-                                     nadir_exclusion_deg(scanner), threads)
+                                     nadir_exclusion_deg(scanner), threads,
+                                     None if static_grid is None else static_grid._raw)
 
 
 def approximate_static_batch(static_map: OccupancyMap, dynamic_map: OccupancyMap, positions,
@@ -93,7 +96,7 @@ def approximate_static_batch(static_map: OccupancyMap, dynamic_map: OccupancyMap
     over the positions."""
     positions = as_points(positions, "positions")
     grid = dynamic_grid if dynamic_grid is not None else DenseGrid.from_map(dynamic_map)
-    occupied = dynamic_map.occupied_centers()
+    occupied = grid.occupied_centers()
     total = {"visible": 0, "newly_occupied": 0, "newly_free": 0}
     for p in positions:
         stats = approximate_static(static_map, dynamic_map, p, scanner, dynamic_grid=grid,

@@ -66,8 +66,9 @@ class NbsPhase:
         self.clouds = self.dropped_points = self.filtered_points = self.erased_voxels = 0
         self.last_pose: np.ndarray | None = None  # (x, y, z, yaw) of the last cloud's sensor
         self._stale = False  # clouds inserted lazily since the last update_inner()
-        # Dense snapshots of the models as they are now (None: changed since): the static
-        # update, the decision and the scores read the same model state, snapshot once.
+        # Dense snapshots of the models as they are now (absent: changed since): the static
+        # update, the decision and the scores read the same model state, snapshot once. The
+        # static one is kept current by each one-SP static update itself.
         self._grids: dict[str, DenseGrid] = {}
         self._returned = False  # went back to the start since the last scan
         self.parts: PartSchedule | None = None  # the parts one after another (§3.4.7)
@@ -144,11 +145,12 @@ class NbsPhase:
         dynamic, tls = self.dynamic_model(), self.config.tls
         t0 = time.perf_counter()
         grid = self.grid("dynamic")
-        if len(pending) == 1:
-            stats = approximate_static(self.static, dynamic, pending[0], tls, dynamic_grid=grid)
+        if len(pending) == 1:  # the static snapshot, when there is one, follows in place
+            stats = approximate_static(self.static, dynamic, pending[0], tls, dynamic_grid=grid,
+                                       static_grid=self.grid("static", cached_only=True))
         else:
             stats = approximate_static_batch(self.static, dynamic, pending, tls, grid)
-        self._grids.pop("static", None)
+            self._grids.pop("static", None)
         self.approximated = len(self.scans)
         self.static_updates += 1
         return {"positions": len(pending), "compute_s": time.perf_counter() - t0, **stats}
