@@ -6,6 +6,10 @@ import json
 import sys
 from pathlib import Path
 
+from ess.memory import keep_freed_memory
+
+keep_freed_memory()  # as `ess` does at start (ess.memory): benchmarks measure the CLI's process
+
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_HALL = ROOT / "build" / "bench" / "factory_hall"
 

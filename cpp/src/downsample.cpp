@@ -3,6 +3,7 @@
 #include "ess/downsample.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <numeric>
@@ -12,42 +13,61 @@
 
 namespace ess {
 
-Points voxelCentroids(const PointsRef& points, double voxel) {
+namespace {
+
+// The cell floor(p / voxel) of every finite row as one key: packed 21 bits an axis relative
+// to the lowest cell (packed order is (x, y, z) order), or, for an extent too wide to pack,
+// the rank of the cell among the distinct cells. rows: the finite rows, in input order.
+void cellKeys(const PointsRef& points, double voxel, std::vector<uint64_t>& keys,
+              std::vector<Eigen::Index>& rows) {
   if (!(voxel > 0)) throw std::invalid_argument("voxel must be > 0");
   const Eigen::Index n = points.rows();
-  std::vector<std::array<int64_t, 3>> cells;
-  std::vector<Eigen::Index> rows;
-  cells.reserve(n), rows.reserve(n);
+  auto cell = [&](Eigen::Index i, int d) {
+    return int64_t(std::floor(points(i, d) / voxel));  // numpy's floor(p / voxel)
+  };
+  // Two passes (the box, then the keys) rather than a stored cell per point: a TLS scan's
+  // millions of points would need another hundred MB.
+  rows.reserve(n);
   std::array<int64_t, 3> lo{INT64_MAX, INT64_MAX, INT64_MAX}, hi{INT64_MIN, INT64_MIN, INT64_MIN};
   for (Eigen::Index i = 0; i < n; ++i) {
     if (!points.row(i).allFinite()) continue;
-    std::array<int64_t, 3> c;
     for (int d = 0; d < 3; ++d) {
-      c[d] = int64_t(std::floor(points(i, d) / voxel));  // numpy's floor(p / voxel)
-      lo[d] = std::min(lo[d], c[d]), hi[d] = std::max(hi[d], c[d]);
+      const int64_t c = cell(i, d);
+      lo[d] = std::min(lo[d], c), hi[d] = std::max(hi[d], c);
     }
-    cells.push_back(c);
     rows.push_back(i);
   }
-  const size_t m = cells.size();
-  // Cells relative to the lowest, packed 21 bits an axis: packed order is (x, y, z) order.
+  const size_t m = rows.size();
   bool packable = m > 0;
   for (int d = 0; d < 3 && packable; ++d) packable = uint64_t(hi[d] - lo[d]) < (uint64_t(1) << 21);
-  std::vector<uint64_t> keys(m);
+  keys.resize(m);
   if (packable) {
-    for (size_t i = 0; i < m; ++i)
-      keys[i] = (uint64_t(cells[i][0] - lo[0]) << 42) | (uint64_t(cells[i][1] - lo[1]) << 21) |
-                uint64_t(cells[i][2] - lo[2]);
-  } else {  // a huge extent at a tiny voxel: rank the distinct cells instead
-    std::vector<size_t> order(m);
-    std::iota(order.begin(), order.end(), size_t(0));
-    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return cells[a] < cells[b]; });
-    uint64_t rank = 0;
     for (size_t j = 0; j < m; ++j) {
-      if (j > 0 && cells[order[j]] != cells[order[j - 1]]) ++rank;
-      keys[order[j]] = rank;
+      const Eigen::Index i = rows[j];
+      keys[j] = (uint64_t(cell(i, 0) - lo[0]) << 42) | (uint64_t(cell(i, 1) - lo[1]) << 21) |
+                uint64_t(cell(i, 2) - lo[2]);
     }
+    return;
   }
+  std::vector<std::array<int64_t, 3>> cells(m);
+  for (size_t j = 0; j < m; ++j) cells[j] = {cell(rows[j], 0), cell(rows[j], 1), cell(rows[j], 2)};
+  std::vector<size_t> order(m);
+  std::iota(order.begin(), order.end(), size_t(0));
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return cells[a] < cells[b]; });
+  uint64_t rank = 0;
+  for (size_t j = 0; j < m; ++j) {
+    if (j > 0 && cells[order[j]] != cells[order[j - 1]]) ++rank;
+    keys[order[j]] = rank;
+  }
+}
+
+}  // namespace
+
+Points voxelCentroids(const PointsRef& points, double voxel) {
+  std::vector<uint64_t> keys;
+  std::vector<Eigen::Index> rows;
+  cellKeys(points, voxel, keys, rows);
+  const size_t m = keys.size();
   // Groups in order of first appearance; sums in input order (as bincount adds them).
   std::unordered_map<uint64_t, size_t> group_of;
   group_of.reserve(m / 2 + 1);
@@ -71,6 +91,29 @@ Points voxelCentroids(const PointsRef& points, double voxel) {
   for (size_t j = 0; j < order.size(); ++j)
     for (int d = 0; d < 3; ++d) out(Eigen::Index(j), d) = sums[order[j]][d] / sums[order[j]][3];
   return out;
+}
+
+std::vector<int64_t> firstPerVoxel(const PointsRef& points, double voxel) {
+  std::vector<uint64_t> keys;
+  std::vector<Eigen::Index> rows;
+  cellKeys(points, voxel, keys, rows);
+  // Open addressing over key + 1 (0: empty), at most half full: a TLS scan has millions of
+  // points, and a node-based set would cost more than the rest of the pass.
+  int bits = 4;
+  while ((size_t(1) << bits) < 2 * keys.size()) ++bits;
+  const size_t size = size_t(1) << bits;
+  std::vector<uint64_t> table(size, 0);
+  std::vector<int64_t> first;
+  for (size_t i = 0; i < keys.size(); ++i) {
+    const uint64_t k = keys[i] + 1;
+    size_t slot = size_t((k * 0x9E3779B97F4A7C15ull) >> (64 - bits));  // Fibonacci hashing
+    while (table[slot] != 0 && table[slot] != k) slot = (slot + 1) & (size - 1);
+    if (table[slot] == 0) {
+      table[slot] = k;
+      first.push_back(int64_t(rows[i]));
+    }
+  }
+  return first;
 }
 
 }  // namespace ess

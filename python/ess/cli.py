@@ -10,6 +10,7 @@ from pathlib import Path
 from ess import __version__
 from ess.errors import InputError
 from ess.evaluation import commands as evaluation_commands
+from ess.memory import keep_freed_memory
 from ess.ros import commands as ros_commands
 from ess.study import commands as study_commands
 
@@ -387,6 +388,7 @@ COMMANDS = {
 
 
 def main(argv: list[str] | None = None) -> int:
+    keep_freed_memory()  # before the first big array: see ess.memory
     parser = _parser()
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,

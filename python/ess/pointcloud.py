@@ -42,18 +42,12 @@ def voxel_groups(points: np.ndarray, voxel: float) -> tuple[np.ndarray, np.ndarr
 
 def first_per_voxel(points: np.ndarray, voxel: float) -> np.ndarray:
     """Indices, ascending, of the first point of each voxel (downsample's 'first' points,
-    kept in their input order), without the inverse labels: 3-4 times faster than
-    voxel_groups for the millions of points of a TLS scan. Non-finite points are dropped."""
-    pts = np.asarray(points, np.float64).reshape(-1, 3)
-    finite = np.flatnonzero(np.isfinite(pts).all(axis=1))
-    labels = _voxel_labels(pts[finite], voxel)
-    if labels.ndim == 2:  # huge extent: np.unique's return_index is the first occurrence
-        return finite[np.sort(np.unique(labels, axis=0, return_index=True)[1])]
-    order = np.argsort(labels, kind="stable")  # stable: each voxel's first point leads
-    ordered = labels[order]
-    lead = np.ones(len(order), bool)
-    lead[1:] = ordered[1:] != ordered[:-1]
-    return finite[np.sort(order[lead])]
+    kept in their input order), without the inverse labels. Non-finite points are dropped.
+    One hash pass in C++: numpy's sort took 12 s for the millions of points of a TLS scan."""
+    if not voxel > 0:
+        raise ValueError(f"voxel must be > 0 m, got {voxel}")
+    pts = np.ascontiguousarray(np.asarray(points, np.float64).reshape(-1, 3))
+    return _core._first_per_voxel(pts, float(voxel))
 
 
 def downsample(points: np.ndarray, voxel: float, method: str = "centroid",

@@ -51,3 +51,19 @@ def test_empty_and_all_nan_give_no_points_and_a_bad_voxel_is_refused():
     assert downsample(np.full((4, 3), np.nan), 0.1).shape == (0, 3)
     with pytest.raises(ValueError, match="voxel"):
         downsample(np.zeros((2, 3)), 0.0)
+
+
+@pytest.mark.parametrize("voxel", [0.01, 0.1])
+def test_first_per_voxel_equals_numpys_first_points(voxel):
+    """The C++ hash pass against numpy's unique (downsample's 'first' indices), on a TLS-like
+    cloud at the 1 cm a gathered scan is thinned to (NaN and inf rows dropped)."""
+    from ess.pointcloud import first_per_voxel
+
+    pts = lidar_like(np.random.default_rng(8), 200_000)
+    pts = np.vstack([pts, pts[::3] + 1e-4])  # repeated cells, the later points not first
+    _, want = downsample(pts, voxel, method="first", return_index=True)
+    got = first_per_voxel(pts, voxel)
+    assert got.dtype == np.int64 and len(got) > 1000
+    assert np.array_equal(got, np.sort(want))
+    with pytest.raises(ValueError, match="voxel"):
+        first_per_voxel(pts, 0.0)
