@@ -122,8 +122,8 @@ def test_killed_everywhere_resumes_to_the_same_mission(small_world, setup):
     # from outside in the middle of its work.
     args = [small_world, "-o", out, "--config", root / "config.yaml", "--seed", "1"]
     for k, i in enumerate(points):
-        if k == 1:
-            kill_mid_work(ess("simulate", "--resume", out), out, after_s=0.5)
+        if k == 1:  # at the latest at this kill point: the next run must still reach it
+            kill_mid_work(ess("simulate", "--resume", out, kill_after=str(i)), out, after_s=0.5)
         how = f"{i}:INT" if k == len(points) // 2 else str(i)
         proc = ess("simulate", *args, kill_after=how) if k == 0 else ess(
             "simulate", "--resume", out, kill_after=how)
