@@ -36,7 +36,8 @@ from ess.journal import Journal
 from ess.sim.clouds import CloudWriter
 
 CHECKPOINT = "checkpoint.pkl"
-FORMAT = 2  # 2 (issue 12): the mission pickle zlib-compressed as a whole, CloudWriter clouds
+FORMAT = 3  # 3: a LAZ cloud grows as LAZ, its state is head and tail bytes; 2: the mission
+#   pickle zlib-compressed as a whole
 _writers: dict[str, threading.Thread] = {}  # folder -> the thread writing its checkpoint
 _failures: dict[str, BaseException] = {}  # folder -> what its last writer raised
 
@@ -53,7 +54,7 @@ class _Pickler(pickle.Pickler):
         if isinstance(obj, Journal):
             return ("journal", _name(obj.path, self.folder), obj.sync())
         if isinstance(obj, CloudWriter):
-            return ("ply", _name(obj.path, self.folder), *obj.sync())
+            return ("cloud", _name(obj.path, self.folder), *obj.sync())
         return None
 
 

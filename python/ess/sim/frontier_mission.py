@@ -68,7 +68,7 @@ class FrontierMission:
         self.journal = Journal(self.out / "journal.jsonl")
         self.lidar_cloud = CloudWriter(cloud_path(self.out, "lidar", config.output.format),
                                        "ESS frontier mission: LiDAR clouds, one point per map "
-                                       "voxel", progress=progress)
+                                       "voxel")
         self.gathered = VoxelCloud(config.frontier.gathered_voxel_m)
         self.trajectory = [(0.0, *self.body.pose)]
         self.localisation: list[tuple] = []  # as SimRobot's: true and believed per cloud
@@ -176,7 +176,7 @@ class FrontierMission:
         self.lidar_cloud.close()
         gathered = CloudWriter(cloud_path(self.out, "gathered", self.config.output.format),
                                f"ESS frontier mission: LiDAR points, one per "
-                               f"{self.gathered.voxel:g} m voxel", progress=self.progress)
+                               f"{self.gathered.voxel:g} m voxel")
         try:
             gathered.append(self.gathered.points, self.gathered.object_ids)
         except BaseException:

@@ -14,21 +14,21 @@ Each point keeps what ESS's PLY rows hold:
   same index + 1 as LAS point_source_id (what PDAL filters and LAS viewers show by default;
   0 there means "not set", so index 0 is stored as 1). CloudCompare shows both extra
   dimensions as scalar fields.
-Writing and reading go chunk by chunk (CHUNK points), so the memory stays bounded whatever
-the cloud's size. The LAS header's creation date is the day of writing (the LAS standard's
-field), so two LAZ files of the same points differ in those 4 header bytes across days.
+Reading goes chunk by chunk (CHUNK points), so the memory stays bounded whatever the cloud's
+size; a mission writes its clouds scan by scan through ess.sim.laz_append. The LAS header's
+creation date is the day of writing (the LAS standard's field), so two LAZ files of the same
+points differ in those 4 header bytes across days.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 
 import laspy
 import lazrs
 import numpy as np
-from tqdm import tqdm
 
 from ess.errors import InputError
 
@@ -40,10 +40,10 @@ POINT_FORMAT = 6  # LAS 1.4's base format: layered LAZ (each field compressed ap
 #   constant fields cost nothing and a reader may skip fields), point_source_id, extra bytes
 OBJECT_DIM, SCAN_DIM = "object_id", "scan"
 _INT32 = np.iinfo(np.int32)
-_ERRORS = (laspy.errors.LaspyException, lazrs.LazrsError, ValueError, EOFError, OSError)
+ERRORS = (laspy.errors.LaspyException, lazrs.LazrsError, ValueError, EOFError, OSError)
 
 
-def _header(offset: np.ndarray, scans: bool, comment: str) -> laspy.LasHeader:
+def new_header(offset: np.ndarray, scans: bool, comment: str) -> laspy.LasHeader:
     header = laspy.LasHeader(version="1.4", point_format=POINT_FORMAT)
     dims = [laspy.ExtraBytesParams(OBJECT_DIM, np.int32, "objects.csv row, <0 shell")]
     if scans:
@@ -69,52 +69,41 @@ def quantise(xyz: np.ndarray, metres: np.ndarray) -> np.ndarray:
     coordToKey, of coord · 10^4: for a float32 coordinate that product is exact in float64
     (24 + 14 bits), so cell faces and voxel faces (multiples of 0.1 mm) agree bit for bit,
     also for a point an ulp beside a face at 0."""
-    cells = np.floor(np.asarray(xyz, np.float64) * _PER_M)
-    counts = cells - np.rint(np.asarray(metres, np.float64) * _PER_M)
+    counts = np.multiply(xyz, _PER_M, dtype=np.float64)  # in float64, in place from here
+    np.floor(counts, out=counts)
+    counts -= np.rint(np.asarray(metres, np.float64) * _PER_M)
     if len(counts) and (counts.min() < _INT32.min or counts.max() > _INT32.max):
         raise ValueError(f"points farther than {_INT32.max * SCALE_M:.0f} m from the LAZ "
                          f"offset {metres.tolist()}")
     return counts.astype(np.int32)
 
 
-def write_laz(path: str | os.PathLike, chunks: Iterable[np.ndarray], total: int, scans: bool,
-              comment: str, progress: bool = True, label: str | None = None) -> int:
-    """Writes the structured rows (fields x, y, z, object_id[, scan]), given chunk by chunk
-    (e.g. read from a PLY body), to the LAZ file `path`; returns the points written. Memory:
-    one chunk and its LAS record. The caller makes it atomic (a hidden name, then rename)."""
-    header = metres = None
-    bar = tqdm(total=total, desc=f"{label or Path(path).name} (LAZ)", unit="pt", unit_scale=True,
-               leave=False, disable=not progress or total < 4 * CHUNK)
-    written = 0
-    out = None
-    try:
-        for chunk in chunks:
-            if header is None:  # the offset: the first points' minimum, in whole metres
-                metres = (np.floor(np.min(np.stack([chunk["x"], chunk["y"], chunk["z"]], 1),
-                                          axis=0)) if len(chunk) else np.zeros(3))
-                metres = metres.astype(np.float64)
-                header = _header(offset_for(metres), scans, comment)
-                out = laspy.open(path, mode="w", header=header, do_compress=True,
-                                 laz_backend=laspy.LazBackend.LazrsParallel)
-            rec = laspy.ScaleAwarePointRecord.zeros(len(chunk), header=header)
-            xyz = quantise(np.stack([chunk["x"], chunk["y"], chunk["z"]], 1), metres)
-            rec.X, rec.Y, rec.Z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
-            rec[OBJECT_DIM] = chunk["object_id"]
-            if scans:
-                rec[SCAN_DIM] = chunk["scan"]
-                rec.point_source_id = np.clip(chunk["scan"].astype(np.int64) + 1, 0, 65535)
-            out.write_points(rec)
-            written += len(chunk)
-            bar.update(len(chunk))
-        if out is None:  # no points: a valid, empty LAZ
-            out = laspy.open(path, mode="w", header=_header(offset_for(np.zeros(3)), scans,
-                                                            comment),
-                             do_compress=True, laz_backend=laspy.LazBackend.LazrsParallel)
-    finally:
-        if out is not None:
-            out.close()
-        bar.close()
-    return written
+def first_metres(rows: np.ndarray) -> np.ndarray:
+    """The whole metres a new file's counts start at: the first rows' minimum, floored."""
+    xyz = np.stack([rows["x"], rows["y"], rows["z"]], 1)
+    return np.floor(np.min(xyz, axis=0)).astype(np.float64) if len(rows) else np.zeros(3)
+
+
+def metres_of(offsets: np.ndarray) -> np.ndarray:
+    """The whole metres of a header's offset (the inverse of offset_for)."""
+    return np.rint(np.asarray(offsets, np.float64) - SCALE_M / 2)
+
+
+def point_record(header: laspy.LasHeader, rows: np.ndarray,
+                 metres: np.ndarray) -> laspy.PackedPointRecord:
+    """The structured rows (fields x, y, z, object_id[, scan]) as the header's raw LAS
+    records, built in one numpy array of the point format (laspy's per-field setters copy
+    and check each field: 3 of the 3.5 s per 7 M points went there)."""
+    fmt = header.point_format
+    raw = np.zeros(len(rows), fmt.dtype())
+    xyz = np.stack([rows["x"], rows["y"], rows["z"]], 1)
+    counts = quantise(xyz, metres)
+    raw["X"], raw["Y"], raw["Z"] = counts[:, 0], counts[:, 1], counts[:, 2]
+    raw[OBJECT_DIM] = rows["object_id"]
+    if SCAN_DIM in fmt.extra_dimension_names:
+        raw[SCAN_DIM] = rows["scan"]
+        raw["point_source_id"] = np.clip(rows["scan"].astype(np.int64) + 1, 0, 65535)
+    return laspy.PackedPointRecord(raw, fmt)
 
 
 def iter_laz(path: str | os.PathLike) -> Iterator[tuple[np.ndarray, np.ndarray | None,
@@ -135,7 +124,7 @@ def iter_laz(path: str | os.PathLike) -> Iterator[tuple[np.ndarray, np.ndarray |
             if done != las.header.point_count:
                 raise InputError(f"holds {done} of the {las.header.point_count} points its "
                                  "header announces (truncated?)", path=path)
-    except _ERRORS as ex:
+    except ERRORS as ex:
         raise InputError(f"corrupt or truncated LAZ file ({str(ex).strip() or type(ex).__name__})",
                          path=path) from None
 
@@ -145,7 +134,7 @@ def point_count(path: str | os.PathLike) -> int:
     try:
         with laspy.open(path) as las:
             return int(las.header.point_count)
-    except _ERRORS as ex:
+    except ERRORS as ex:
         raise InputError(f"corrupt LAZ file ({ex})", path=path) from None
 
 

@@ -57,9 +57,8 @@ class SimMission:
         out = config.output
         self.robot = SimRobot(truth, config, self.rng,
                               CloudWriter(cloud_path(self.out, "tls", out.format), scans=True,
-                                          voxel=out.tls_voxel_m, progress=progress),
-                              CloudWriter(cloud_path(self.out, "lidar", out.format),
-                                          progress=progress), blockers)
+                                          voxel=out.tls_voxel_m),
+                              CloudWriter(cloud_path(self.out, "lidar", out.format)), blockers)
         self.robot.journal = self.journal  # the simulator's own events (faults) go in it too
         if joy_events:
             self.robot.operator = ScriptedOperator(joy_events, Teleop(config.teleop),

@@ -76,9 +76,8 @@ class PointMission:
         self.tls_model, self.lidar_model = TlsModel(config.tls), LidarModel(config.lidar)
         out = config.output
         self.tls_cloud = CloudWriter(cloud_path(self.out, "tls", out.format), scans=True,
-                                     voxel=out.tls_voxel_m, progress=progress)
-        self.lidar_cloud = CloudWriter(cloud_path(self.out, "lidar", out.format),
-                                       progress=progress)
+                                     voxel=out.tls_voxel_m)
+        self.lidar_cloud = CloudWriter(cloud_path(self.out, "lidar", out.format))
         self.phase = NbsPhase(point_config(config), truth.resolution, truth.floor_z,
                               truth.start_xy, self.rng)
         self.pk = [(float(x), float(y)) for x, y in pk_sps]  # PK SPs not yet scanned
