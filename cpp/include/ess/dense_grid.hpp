@@ -32,7 +32,6 @@ class DenseGrid {
   // new part. For a writer that then set()s every voxel it changed, so that the grid equals
   // a fresh fromMap without reading the tree again. The clearance fields are then stale.
   void growTo(const OccupancyMap& map);
-  int padding() const { return padding_; }
   bool hasClearance() const { return clearance_valid_; }
 
   double resolution() const { return keys_.resolution(); }

@@ -33,6 +33,7 @@ from ess.world.reference import PLY_DTYPE, PLY_SCAN_DTYPE, read_scans_ply
 
 NO_OBJECT = np.iinfo(np.int32).min  # object id of a point that belongs to no known object
 _COUNT_DIGITS = 20  # room in the header for any int64 count
+_ROWS = 1 << 18  # rows written at a time: ~25 MB of temporaries, LAZ's included
 FORMATS = (".laz", ".ply")  # the targets a CloudWriter writes (by the path's suffix)
 
 
@@ -163,7 +164,7 @@ class CloudWriter(Transactional):
         written."""
         if self._closed:
             raise ValueError(f"{self.path}: the writer is closed")
-        pts = np.asarray(points).reshape(-1, 3)  # float32 rows round as from float64
+        pts = np.asarray(points).reshape(-1, 3)  # float64 or float32: stored as float32
         ids = (np.full(len(pts), NO_OBJECT, np.int32) if object_ids is None
                else np.asarray(object_ids).reshape(-1))
         if len(ids) != len(pts):
@@ -173,15 +174,17 @@ class CloudWriter(Transactional):
         else:
             finite = np.isfinite(pts).all(axis=1)
             keep = None if finite.all() else np.flatnonzero(finite)
-        if keep is not None:  # one gather of whole rows (a TLS scan: millions)
-            pts, ids = pts[keep], ids[keep]
-        body = np.empty(len(pts), self.dtype)
-        body["x"], body["y"], body["z"] = pts[:, 0], pts[:, 1], pts[:, 2]
-        body["object_id"] = ids
-        if "scan" in self.dtype.names:
-            body["scan"] = scan
-        self._body.append(body)
-        return len(body)
+        n = len(pts) if keep is None else len(keep)
+        for at in range(0, n, _ROWS):  # a chunk at a time: a whole TLS scan's rows and its
+            rows = slice(at, at + _ROWS)  # float64 copy would be 300 MB more at the peak
+            got = pts[rows] if keep is None else pts[keep[rows]]
+            body = np.empty(len(got), self.dtype)
+            body["x"], body["y"], body["z"] = got[:, 0], got[:, 1], got[:, 2]
+            body["object_id"] = ids[rows] if keep is None else ids[keep[rows]]
+            if "scan" in self.dtype.names:
+                body["scan"] = scan
+            self._body.append(body)
+        return n
 
     def flush(self) -> None:
         """partial_path is now a complete, valid cloud of every point appended."""

@@ -94,7 +94,7 @@ class LazAppendFile:
         count, last, head, tail = state
         path = Path(path)
         size = path.stat().st_size if path.is_file() else -1
-        if size < last:
+        if size < last or size < 0:
             raise InputError(f"point cloud shorter than at the checkpoint ({max(size, 0)} of "
                              f"at least {last} bytes): cannot resume", path=path)
         with open(path, "r+b") as f:
