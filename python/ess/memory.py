@@ -10,12 +10,17 @@ blocks are reused from the heap: the resident size stays at the mission's peak, 
 reaches anyway, instead of falling back between peaks.
 
 `ess` calls keep_freed_memory() once at start; ESS_KEEP_FREED_MEMORY=0 turns it off.
+
+Memory-mapped files are the other part of the resident size: drop_mapped_pages() unmaps a
+file's pages from the process once a step is done with them (the reference cloud after a
+TLS scan); they stay in the page cache, so the next read maps them again cheaply.
 """
 
 from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import mmap
 import os
 import sys
 
@@ -61,3 +66,16 @@ def heap_usage() -> dict[str, int] | None:
     libc.mallinfo2.restype = _MallInfo2
     info = libc.mallinfo2()
     return {k: int(getattr(info, k)) for k in ("arena", "hblkhd", "uordblks", "fordblks")}
+
+
+def drop_mapped_pages(array) -> bool:
+    """Drops the resident pages of the read-only file mapping under `array` (an np.memmap or
+    a view of one) from this process (madvise MADV_DONTNEED: the file's pages stay in the
+    page cache, and reading the array again maps them back). False when there is none."""
+    while array is not None:
+        mapped = getattr(array, "_mmap", None)
+        if isinstance(mapped, mmap.mmap):
+            mapped.madvise(mmap.MADV_DONTNEED)
+            return True
+        array = getattr(array, "base", None)
+    return False

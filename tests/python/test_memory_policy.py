@@ -47,3 +47,26 @@ def test_switched_off_by_the_environment():
     assert r["on"] is False
     assert r["during"]["hblkhd"] >= 50e6  # glibc's default: a big array is its own mmap
     assert r["after"]["hblkhd"] < 10e6  # and goes back to the OS when freed
+
+
+def rss_file_kb() -> int:
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith("RssFile"))
+
+
+def test_dropped_file_pages_leave_the_process_and_read_back_the_same(tmp_path):
+    import numpy as np
+    from ess.memory import drop_mapped_pages
+    from ess.world.reference import map_ply, write_ply
+
+    rng = np.random.default_rng(0)
+    points = rng.uniform(-50, 50, (4_000_000, 3)).astype(np.float32)  # 64 MB of rows
+    write_ply(tmp_path / "reference.ply", points, np.arange(len(points), dtype=np.int32))
+    mapped, ids, _ = map_ply(tmp_path / "reference.ply")
+    total = float(mapped.astype(np.float64).sum()) + float(ids.sum())  # every page resident
+    before = rss_file_kb()
+    assert drop_mapped_pages(mapped)
+    assert before - rss_file_kb() > 50_000  # of the 64 MB
+    assert float(mapped.astype(np.float64).sum()) + float(ids.sum()) == total
+    assert (mapped[::997] == points[::997]).all()
+    assert not drop_mapped_pages(np.zeros(3))  # no file under it: nothing to do

@@ -20,6 +20,7 @@ import numpy as np
 from ess.errors import InputError
 from ess.keys import coord_to_key
 from ess.maps import DenseGrid, OccupancyMap
+from ess.memory import drop_mapped_pages
 from ess.planning.grid2d import FREE, Grid2D
 from ess.sim import reference_index as rindex
 from ess.sim.surfels import fit_surfels
@@ -109,6 +110,15 @@ class GroundTruth:
         if self.folder is None or self._reference_path is None:
             return None
         return rindex.load_reference_index(self.folder, self.resolution)
+
+    def drop_reference_pages(self) -> None:
+        """Unmaps the pages of reference.ply and of the points' voxel index that are resident
+        (ess.memory.drop_mapped_pages): 1.7 GB at 1 point/cm² once the TLS scans have read
+        them all, which only the next TLS scan reads again."""
+        if self._reference is not None:
+            drop_mapped_pages(self._reference[0])
+        if "reference_voxels" in self.__dict__:
+            drop_mapped_pages(self.__dict__["reference_voxels"])
 
     @property
     def has_reference(self) -> bool:

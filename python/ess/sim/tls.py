@@ -129,8 +129,10 @@ class TlsModel:
         """One full scan from sp. rng None: no range noise (the reverse thinning then draws
         from a fixed seed, so the result is still reproducible)."""
         o = self.origin(world, sp)
-        return self._reverse(world, o, rng) if self.mode == "reverse" else self._exact(world, o,
+        scan = self._reverse(world, o, rng) if self.mode == "reverse" else self._exact(world, o,
                                                                                         rng)
+        world.drop_reference_pages()  # read by the next scan only: not resident till then
+        return scan
 
     def _reverse(self, world: GroundTruth, o: np.ndarray, rng) -> TlsScan:
         from ess import _core
