@@ -57,7 +57,7 @@ def test_laz_keeps_scan_object_id_and_coordinates_within_the_scale(tmp_path):
     cloud = read_cloud(path)
     assert (cloud.scan == scan).all() and (cloud.object_id == ids).all()
     assert np.abs(cloud.points - want).max() <= WITHIN_SCALE
-    assert [p.name for p in tmp_path.iterdir()] == ["tls.laz"]  # the PLY journal is gone
+    assert [p.name for p in tmp_path.iterdir()] == ["tls.laz"]  # the hidden file is renamed
 
 
 def test_points_on_voxel_faces_keep_their_voxel(tmp_path):

@@ -216,8 +216,8 @@ def test_ply_reopen_cuts_back_and_takes_back_a_closed_cloud(tmp_path):
 
 
 def test_laz_reopen_takes_back_a_closed_cloud_to_the_same_file(tmp_path):
-    """A LAZ put into place is decoded back into the journal (within its 0.1 mm) and the
-    resumed writer's LAZ is the uninterrupted one's, byte for byte but the date."""
+    """A LAZ put into place is taken back and cut to the checkpoint, and the resumed
+    writer's LAZ is the uninterrupted one's, byte for byte but the date."""
     rng = np.random.default_rng(3)
     first, later = rng.uniform(-20, 40, (5000, 3)), rng.uniform(-20, 40, (3000, 3))
     ids = rng.integers(-3, 50, 5000)

@@ -49,6 +49,10 @@ def new_header(offset: np.ndarray, scans: bool, comment: str) -> laspy.LasHeader
     if scans:
         dims.append(laspy.ExtraBytesParams(SCAN_DIM, np.int32, "0-based TLS scan index"))
     header.add_extra_dims(dims)
+    for extra in header.vlrs.get("ExtraBytesVlr")[0].extra_bytes_structs:
+        # No min/max statistics: laspy 2.7 takes them from each write's first point only,
+        # so they were wrong, and they made the bytes depend on how the points were batched.
+        extra.options &= ~(extra.MIN_BIT_MASK | extra.MAX_BIT_MASK)
     header.scales = np.full(3, SCALE_M)
     header.offsets = offset
     header.system_identifier = "ESS"

@@ -30,6 +30,8 @@ from ess.errors import InputError
 from ess.sim import laz
 
 _BACKEND = laspy.LazBackend.LazrsParallel  # both cores compress (0.8 s per 7 M points)
+_BATCH = 1 << 19  # rows compressed at once: one LiDAR cloud (~50 k points) alone took 15 ms
+#   on one core; half a million rows run in parallel, with ~40 MB of temporaries
 
 
 class LazAppendFile:
@@ -37,27 +39,39 @@ class LazAppendFile:
 
     def __init__(self, path: str | os.PathLike, scans: bool, comment: str, count: int = 0):
         self.path, self.scans, self.comment = Path(path), scans, comment
-        self.count = int(count)  # points in the file, also those not flushed yet
+        self.count = int(count)  # points in the file, also those waiting or not flushed yet
         self._out = None  # the open laspy writer or appender, between flushes
+        self._waiting: list[np.ndarray] = []  # rows not compressed yet (fewer than _BATCH)
+        self._waiting_n = 0
+        self._metres = None  # a new file's offset: from its first cloud, however batched
 
     def append(self, rows: np.ndarray) -> None:
-        """Compresses the rows (finite) onto the file, laz.CHUNK at a time."""
-        for at in range(0, len(rows), laz.CHUNK):
-            chunk = rows[at:at + laz.CHUNK]
-            if self._out is None:
-                self._open(chunk)
-            header = self._out.header
-            record = laz.point_record(header, chunk, laz.metres_of(header.offsets))
-            if isinstance(self._out, laspy.LasWriter):
-                self._out.write_points(record)
-            else:
-                self._out.append_points(record)
-            self.count += len(chunk)
+        """Adds the rows (finite); they are compressed _BATCH at a time, or at flush()."""
+        if self.count == 0 and len(rows):
+            self._metres = laz.first_metres(rows)
+        self._waiting.append(rows)
+        self._waiting_n += len(rows)
+        self.count += len(rows)
+        if self._waiting_n >= _BATCH:
+            self._compress()
 
-    def _open(self, first: np.ndarray) -> None:
-        if self.path.stat().st_size == 0:  # the first points: they choose the offset
-            metres = laz.first_metres(first)
-            header = laz.new_header(laz.offset_for(metres), self.scans, self.comment)
+    def _compress(self) -> None:
+        if not self._waiting_n:
+            return
+        rows = np.concatenate(self._waiting)
+        self._waiting, self._waiting_n = [], 0
+        if self._out is None:
+            self._open()
+        header = self._out.header
+        record = laz.point_record(header, rows, laz.metres_of(header.offsets))
+        if isinstance(self._out, laspy.LasWriter):
+            self._out.write_points(record)
+        else:
+            self._out.append_points(record)
+
+    def _open(self) -> None:
+        if self.path.stat().st_size == 0:
+            header = laz.new_header(laz.offset_for(self._metres), self.scans, self.comment)
             self._out = laspy.open(self.path, mode="w", header=header, do_compress=True,
                                    laz_backend=_BACKEND)
         else:
@@ -65,6 +79,7 @@ class LazAppendFile:
 
     def flush(self) -> None:
         """Writes the chunk table and the header: the file is a complete LAZ now."""
+        self._compress()
         if self._out is not None:
             out, self._out = self._out, None
             out.close()
@@ -120,6 +135,7 @@ class LazAppendFile:
 
     def drop(self) -> None:
         """Closes the file without caring what it holds (it is removed next)."""
+        self._waiting, self._waiting_n = [], 0
         if self._out is not None:
             out, self._out = self._out, None
             with contextlib.suppress(*laz.ERRORS):

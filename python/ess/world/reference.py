@@ -25,7 +25,7 @@ from ess.keys import KEY_OFFSET, coord_to_key
 
 # One row of the PLY body; the names are the PLY property names.
 PLY_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("object_id", "<i4")])
-# A mission's tls.ply (and the PLY journal its tls.laz is written from): the same plus the
+# A mission's tls.ply (and the rows its tls.laz is written from): the same plus the
 # 0-based index of the scan each point came from.
 PLY_SCAN_DTYPE = np.dtype(PLY_DTYPE.descr + [("scan", "<i4")])
 _CHUNK_POINTS = 2_000_000  # bounds the float64 temporaries to ~100 MB
