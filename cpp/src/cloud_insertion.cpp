@@ -4,7 +4,9 @@
 //  1. The rays are walked in parallel; their keys go into per-thread bitsets over the box
 //     the cloud spans, which de-duplicate them without OctoMap's single-threaded hash set
 //     (a mission's LiDAR cloud walks ~13M voxels of which ~3.6M are distinct).
-//  2. The bitsets are merged and read out in raster order (z fastest).
+//  2. The bitsets are merged and read out tile by tile (16 x 16 columns of z, aligned with
+//     the saturation mask's blocks and the tree's nodes), the saturated voxels masked a word
+//     at a time. The bitsets are the map's scratch: zeroed as they are read, reused.
 //  3. Voxels that already exist are updated in parallel (leaf values only: the tree's
 //     structure does not change, so threads never touch the same memory); new voxels and
 //     voxels inside pruned nodes go through OctoMap's own updateNode, one by one.
@@ -31,10 +33,13 @@ using octomap::OcTreeNode;
 // Beyond this many voxels in the cloud's box (per thread, one bit each: 128 MiB) the keys
 // are collected in vectors and sorted instead.
 constexpr uint64_t kMaxBoxVoxels = uint64_t(1) << 30;
+// Bitsets up to this many words (16 MiB per set and thread) stay allocated for the next cloud.
+constexpr uint64_t kKeptScratchWords = uint64_t(1) << 21;
+constexpr uint64_t kTile = 16;  // columns per tile side: a mask block's, a level-4 node's
 
 // The keys of a box of voxels as bit positions, z fastest (the order of packed keys). Each
-// (x, y) column of z is padded to whole 64-bit words, so a word never spans two columns and
-// reading the bits out needs one division per word, not two per key.
+// (x, y) column of z is padded to whole 64-bit words, so a word never spans two columns: it
+// holds 64 voxels along z, read out (and masked) at once.
 struct KeyBox {
   OcTreeKey lo;
   uint64_t nx = 0, ny = 0, nz = 0;
@@ -53,23 +58,16 @@ struct KeyBox {
   int64_t stride(int d) const {
     return d == 0 ? int64_t(ny * column_words * 64) : d == 1 ? int64_t(column_words * 64) : 1;
   }
-  // The packed key of bit b of word w (a set bit: its z lies in the box).
-  uint64_t packedAt(uint64_t w, unsigned b) const {
-    const uint64_t column = w / column_words, z = (w - column * column_words) * 64 + b;
-    const uint64_t x = column / ny, y = column - x * ny;
-    return ((x + lo[0]) << 32) | ((y + lo[1]) << 16) | (z + lo[2]);
-  }
 };
 
-// Per-thread bitsets of the keys the rays cross (free) and end in (occupied).
+// Per-thread bitsets of the keys the rays cross (free) and end in (occupied): at least
+// box.words() words each, zero on entry.
 struct BitSink {
   const KeyBox* box;
-  std::vector<uint64_t> free_bits, occupied_bits;
+  uint64_t* free_bits;
+  uint64_t* occupied_bits;
   bool stray = false;  // a key outside the box (never seen; then the cloud is redone by vector)
-  explicit BitSink(const KeyBox& b) : box(&b), free_bits(b.words()), occupied_bits(b.words()) {}
-  static void set(std::vector<uint64_t>& bits, uint64_t i) {
-    bits[i >> 6] |= uint64_t(1) << (i & 63);
-  }
+  static void set(uint64_t* bits, uint64_t i) { bits[i >> 6] |= uint64_t(1) << (i & 63); }
   // The bit of key k, or false when it lies outside the box.
   bool position(const OcTreeKey& k, uint64_t& i, int64_t r[3]) const {
     for (int d = 0; d < 3; ++d) r[d] = int64_t(k[d]) - int64_t(box->lo[d]);
@@ -162,37 +160,51 @@ void walkRays(const octomap::OcTree& tree, const octomap::point3d& o, const RayE
   }
 }
 
-// Sorted distinct free (minus occupied) and occupied keys from the per-thread bitsets. Free
-// keys at the clamping minimum (the saturation mask) are left out: a miss changes nothing
-// there.
+// Distinct free (minus occupied) and occupied keys from the per-thread bitsets, tile by tile
+// (within a tile x, then y, then z: keys that share most of their path in the tree), and the
+// bitsets zeroed for the next cloud. Free keys at the clamping minimum (the saturation mask)
+// are left out: a miss changes nothing there.
 size_t readBits(const KeyBox& box, std::vector<BitSink>& sinks, int threads,
                 const SaturatedFree& saturated, std::vector<uint64_t>& free,
                 std::vector<uint64_t>& occupied) {
-  const int64_t words = int64_t(box.words());
+  const uint64_t tiles_y = (box.ny + kTile - 1) / kTile;
+  const int64_t tiles = int64_t((box.nx + kTile - 1) / kTile * tiles_y);
   std::vector<std::vector<uint64_t>> free_parts(threads), occupied_parts(threads);
   size_t skipped = 0;
 #pragma omp parallel num_threads(threads) reduction(+ : skipped)
   {
     std::vector<uint64_t>& f = free_parts[threadId()];
     std::vector<uint64_t>& o = occupied_parts[threadId()];
-    SaturatedFree::Reader mask(saturated);
-    // static: thread t gets the t-th range, so the parts concatenate sorted
+    SaturatedFree::ZRunReader mask(saturated);
+    // static: thread t gets the t-th range, so the parts concatenate in tile order
 #pragma omp for schedule(static)
-    for (int64_t w = 0; w < words; ++w) {
-      uint64_t fw = 0, ow = 0;
-      for (const BitSink& s : sinks) {
-        fw |= s.free_bits[w];
-        ow |= s.occupied_bits[w];
-      }
-      fw &= ~ow;  // occupied wins
-      for (; fw; fw &= fw - 1) {
-        const uint64_t p = box.packedAt(uint64_t(w), __builtin_ctzll(fw));
-        if (mask.test(p >> 32, (p >> 16) & 0xFFFF, p & 0xFFFF))
-          ++skipped;
-        else
-          f.push_back(p);
-      }
-      for (; ow; ow &= ow - 1) o.push_back(box.packedAt(uint64_t(w), __builtin_ctzll(ow)));
+    for (int64_t t = 0; t < tiles; ++t) {
+      const uint64_t x0 = uint64_t(t) / tiles_y * kTile, y0 = uint64_t(t) % tiles_y * kTile;
+      for (uint64_t x = x0; x < std::min(x0 + kTile, box.nx); ++x)
+        for (uint64_t y = y0; y < std::min(y0 + kTile, box.ny); ++y) {
+          const uint64_t kx = x + box.lo[0], ky = y + box.lo[1];
+          const uint64_t column = (kx << 32) | (ky << 16);
+          const uint64_t first = box.bit(x, y, 0) / 64;
+          for (uint64_t j = 0; j < box.column_words; ++j) {
+            const uint64_t w = first + j;
+            uint64_t fw = 0, ow = 0;
+            for (BitSink& s : sinks) {
+              if ((s.free_bits[w] | s.occupied_bits[w]) == 0) continue;
+              fw |= s.free_bits[w];
+              ow |= s.occupied_bits[w];
+              s.free_bits[w] = s.occupied_bits[w] = 0;
+            }
+            fw &= ~ow;  // occupied wins
+            const uint64_t z0 = box.lo[2] + 64 * j;
+            if (fw != 0) {
+              const uint64_t at_min = fw & mask.run(kx, ky, z0);
+              skipped += size_t(__builtin_popcountll(at_min));
+              fw &= ~at_min;
+            }
+            for (; fw; fw &= fw - 1) f.push_back(column | (z0 + __builtin_ctzll(fw)));
+            for (; ow; ow &= ow - 1) o.push_back(column | (z0 + __builtin_ctzll(ow)));
+          }
+        }
     }
   }
   for (int t = 0; t < threads; ++t) {
@@ -225,7 +237,7 @@ unsigned resumeDepth(const OcTreeKey& k, const OcTreeKey& last, unsigned valid, 
 }
 
 // Finds the leaf of a key at the finest depth, reusing the path of the previous key: keys in
-// raster order share most of it, so a lookup descends a level or two, not sixteen.
+// tile order share most of it, so a lookup descends a level or two, not sixteen.
 class LeafFinder {
  public:
   explicit LeafFinder(const octomap::OcTree& tree) : tree_(tree), depth_(tree.getTreeDepth()) {}
@@ -258,7 +270,7 @@ class LeafFinder {
   unsigned valid_ = 0;  // path_[0 .. valid_-1] belong to last_
 };
 
-// OctoMap's updateNode(key, hit, lazy_eval = true) for keys in raster order, reusing the
+// OctoMap's updateNode(key, hit, lazy_eval = true) for keys in tile order, reusing the
 // previous key's path: keys without a finest leaf (new voxels, voxels inside pruned nodes)
 // cost an allocation each, not two descents from the root (search, then the recursion).
 // The same tree results: a pruned leaf on the way is expanded unless the update's early
@@ -317,7 +329,8 @@ class LeafMaker {
   unsigned valid_ = 0;  // path_[0 .. valid_-1] belong to last_
 };
 
-// One hit or miss for every key (sorted): existing leaves in parallel, the rest serially.
+// One hit or miss for every key (distinct, in tile order): existing leaves in parallel, the
+// rest serially.
 // erase (misses only): an occupied voxel is set free at once (the dynamic-object eraser).
 // Keys of voxels that end at the clamping minimum are added to `saturated` (misses only).
 // Returns how many voxels were erased.
@@ -359,7 +372,7 @@ size_t applyUpdates(octomap::OcTree& tree, const std::vector<uint64_t>& keys, bo
       if (!hit && leaf->getLogOdds() <= clamp_min) at_min.push_back(keys[i]);
     }
   }
-  LeafMaker maker(tree, hit);  // the deferred keys, in order (the parts concatenate sorted)
+  LeafMaker maker(tree, hit);  // the deferred keys, in order (the parts concatenate in order)
   for (const auto& part : deferred)
     for (const uint64_t p : part) {
       const OcTreeKey k = unpackKey(p);
@@ -379,7 +392,8 @@ size_t applyUpdates(octomap::OcTree& tree, const std::vector<uint64_t>& keys, bo
 }
 
 // The box of keys a cloud's rays can touch: origin and (range-cut) end points, one voxel of
-// margin; empty (size 0) when a key is out of the map.
+// margin, x and y from a multiple of kTile (tiles then align with the mask's blocks); empty
+// (size 0) when a key is out of the map.
 KeyBox cloudBox(const octomap::OcTree& tree, const octomap::point3d& o,
                 const std::vector<octomap::point3d>& ends) {
   KeyBox box;
@@ -397,9 +411,28 @@ KeyBox cloudBox(const octomap::OcTree& tree, const octomap::point3d& o,
     lo[a] = lo[a] > 0 ? lo[a] - 1 : 0;
     hi[a] = hi[a] < 0xFFFF ? hi[a] + 1 : 0xFFFF;
   }
+  lo[0] &= ~octomap::key_type(kTile - 1);
+  lo[1] &= ~octomap::key_type(kTile - 1);
   box.lo = lo;
   box.setSize(hi[0] - lo[0] + 1u, hi[1] - lo[1] + 1u, hi[2] - lo[2] + 1u);
   return box;
+}
+
+// The threads' sinks over the scratch's bitsets (zero between calls), grown to the box.
+std::vector<BitSink> scratchSinks(InsertScratch& scratch, const KeyBox& box, int threads) {
+  scratch.free_bits.resize(size_t(threads));
+  scratch.occupied_bits.resize(size_t(threads));
+  std::vector<BitSink> sinks;
+  for (int t = 0; t < threads; ++t) {
+    std::vector<uint64_t>& f = scratch.free_bits[size_t(t)];
+    std::vector<uint64_t>& o = scratch.occupied_bits[size_t(t)];
+    if (f.size() < box.words()) {  // grown with room: the next boxes are about as large
+      f.assign(box.words() + box.words() / 4, 0);
+      o.assign(f.size(), 0);
+    }
+    sinks.push_back(BitSink{&box, f.data(), o.data()});
+  }
+  return sinks;
 }
 
 }  // namespace
@@ -430,10 +463,18 @@ InsertStats OccupancyMap::insertPointCloudParallel(const PointsRef& points,
   const KeyBox box = cloudBox(tree, o, ends.points);
   bool done = false;
   if (box.size() > 0 && box.words() * 64 <= kMaxBoxVoxels) {
-    std::vector<BitSink> sinks(static_cast<size_t>(n), BitSink{box});
+    std::vector<BitSink> sinks = scratchSinks(scratch_, box, n);
     walkRays(tree, o, ends, sinks);
     done = std::none_of(sinks.begin(), sinks.end(), [](const BitSink& s) { return s.stray; });
-    if (done) stats.skipped = readBits(box, sinks, n, saturated_, free, occupied);
+    if (done) {
+      stats.skipped = readBits(box, sinks, n, saturated_, free, occupied);
+    } else {
+      for (BitSink& s : sinks) {  // the scratch is zero between calls
+        std::fill_n(s.free_bits, box.words(), 0);
+        std::fill_n(s.occupied_bits, box.words(), 0);
+      }
+    }
+    if (box.words() > kKeptScratchWords) scratch_ = InsertScratch{};
   }
   if (!done) {
     std::vector<VectorSink> sinks(static_cast<size_t>(n));

@@ -108,6 +108,29 @@ TEST(CloudInsertion, HugeBoxFallsBackToSortedKeys) {
   EXPECT_EQ(parallel.occupiedCenters().rows(), 4);
 }
 
+// The bitsets are the map's scratch, zeroed as they are read: clouds whose boxes grow, shrink,
+// span several words per column (a tall box) or are too large to keep leave nothing behind.
+TEST(CloudInsertion, ScratchCarriesNothingFromCloudToCloud) {
+  std::mt19937 rng(13);
+  OccupancyMap reference(0.1), parallel(0.1);
+  const Eigen::Vector3d origin(0.41, 0.27, 1.03);
+  Points tall = roomCloud(rng, origin, 3000);
+  tall.col(2) *= 12.0;  // ~ 36 m of z: 5 words per column
+  Points far(200, 3);   // 200 m x 200 m: more words than the scratch keeps
+  std::uniform_real_distribution<double> u(-100.0, 100.0);
+  for (int i = 0; i < far.rows(); ++i) far.row(i) << u(rng), u(rng), origin.z() + 0.05 * u(rng);
+  for (const Points* cloud : {&tall, &far, &tall, &far}) {
+    for (int c = 0; c < 2; ++c) {
+      const Points room = roomCloud(rng, origin, 3000);
+      reference.insertPointCloud(room, origin, -1.0, true);
+      parallel.insertPointCloudParallel(room, origin, -1.0, 2);
+    }
+    reference.insertPointCloud(*cloud, origin, -1.0, true);
+    parallel.insertPointCloudParallel(*cloud, origin, -1.0, 2);
+    expectSameLeaves(reference, parallel);
+  }
+}
+
 TEST(CloudInsertion, PointsBeyondMaxRangeOnlyFreeSpace) {
   Points cloud(2, 3);
   cloud << 9.05, 0.05, 0.05, 2.05, 0.05, 0.05;

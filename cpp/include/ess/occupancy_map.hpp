@@ -18,6 +18,13 @@ struct InsertStats {
   size_t skipped = 0;  // crossed voxels already at the clamping minimum (nothing to update)
 };
 
+// The per-thread bitsets of the parallel insertion (cloud_insertion.cpp), kept from cloud to
+// cloud and all zero between calls: fresh zeroed pages for a LiDAR cloud's box (~350k words
+// per set and thread) cost about as much as reading the bits out.
+struct InsertScratch {
+  std::vector<std::vector<uint64_t>> free_bits, occupied_bits;  // [thread][word]
+};
+
 class OccupancyMap {
  public:
   explicit OccupancyMap(double resolution);
@@ -89,6 +96,7 @@ class OccupancyMap {
   // Voxels at the clamping minimum, kept by insertPointCloudParallel, whose misses skip them;
   // every other write clears it (saturated_free.hpp: a missing bit never changes a result).
   SaturatedFree saturated_;
+  InsertScratch scratch_;
 };
 
 }  // namespace ess

@@ -9,12 +9,15 @@
 // them); a missing bit only costs a tree search, never a different result.
 //
 // Stored sparsely, per aligned block of 16 x 16 x 16 voxels (4096 bits, 512 bytes), so that a
-// hall's mask is a few megabytes and consecutive keys (z fastest) share a block.
+// hall's mask is a few megabytes and a run of keys along z is read a word at a time.
 #include <octomap/OcTreeKey.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <unordered_map>
+#include <utility>
+#include <vector>
 
 namespace ess {
 
@@ -44,29 +47,45 @@ class SaturatedFree {
   bool empty() const { return blocks_.empty(); }
   size_t blocks() const { return blocks_.size(); }
 
-  // Reads bits of keys given in raster order (packed keys, z fastest), remembering the last
-  // block: one hash lookup per block run, not per key. Safe from many threads while nobody
-  // writes the mask.
-  class Reader {
+  // The bits of 64 voxels along z, (x, y, z0 .. z0 + 63), as one word (bit i: voxel z0 + i;
+  // bits past the key space are 0). Remembers the blocks of the last block column (x >> 4,
+  // y >> 4): reading a tile of 16 x 16 columns costs one hash lookup per block along z, and
+  // a miss is a whole word of keys tested at once. Safe from many threads while nobody writes
+  // the mask.
+  class ZRunReader {
    public:
-    explicit Reader(const SaturatedFree& mask) : mask_(mask) {}
-    bool test(uint64_t x, uint64_t y, uint64_t z) {
-      const uint64_t b = blockOf(x, y, z);
-      if (b != last_ || !looked_) {
-        const auto it = mask_.blocks_.find(b);
-        block_ = it == mask_.blocks_.end() ? nullptr : &it->second;
-        last_ = b, looked_ = true;
+    explicit ZRunReader(const SaturatedFree& mask) : mask_(mask) {}
+    uint64_t run(uint64_t x, uint64_t y, uint64_t z0) {
+      const uint64_t column = ((x >> 4) << 16) | (y >> 4);
+      if (column != column_ || blocks_.empty()) {
+        column_ = column;
+        blocks_.clear();
       }
-      if (block_ == nullptr) return false;
-      const unsigned i = bitOf(x, y, z);
-      return ((*block_)[i >> 6] >> (i & 63)) & 1;
+      // within a block, the 16 z bits of (x, y) are one aligned run of a word
+      const unsigned word = unsigned(((x & 15) << 2) | ((y & 15) >> 2));
+      const unsigned shift = unsigned((y & 3) << 4);
+      uint64_t bits = 0;
+      for (uint64_t zb = z0 >> 4; zb <= std::min<uint64_t>(z0 + 63, 0xFFFF) >> 4; ++zb) {
+        const Block* b = block(x, y, zb);
+        if (b == nullptr) continue;
+        const uint64_t run16 = ((*b)[word] >> shift) & 0xFFFF;
+        const int64_t at = int64_t(zb * 16) - int64_t(z0);  // -15 .. 63
+        bits |= at >= 0 ? run16 << at : run16 >> -at;
+      }
+      return bits;
     }
 
    private:
+    const Block* block(uint64_t x, uint64_t y, uint64_t zb) {
+      for (const auto& [z, b] : blocks_)
+        if (z == zb) return b;
+      const auto it = mask_.blocks_.find(blockOf(x, y, zb << 4));
+      blocks_.emplace_back(zb, it == mask_.blocks_.end() ? nullptr : &it->second);
+      return blocks_.back().second;
+    }
     const SaturatedFree& mask_;
-    const Block* block_ = nullptr;
-    uint64_t last_ = 0;
-    bool looked_ = false;
+    uint64_t column_ = 0;
+    std::vector<std::pair<uint64_t, const Block*>> blocks_;  // of column_, by z block
   };
 
  private:
