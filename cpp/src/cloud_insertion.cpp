@@ -33,8 +33,10 @@ using octomap::OcTreeNode;
 // Beyond this many voxels in the cloud's box (per thread, one bit each: 128 MiB) the keys
 // are collected in vectors and sorted instead.
 constexpr uint64_t kMaxBoxVoxels = uint64_t(1) << 30;
-// Bitsets up to this many words (16 MiB per set and thread) stay allocated for the next cloud.
+// Bitsets up to this many words (16 MiB per set and thread), and up to this many keys read
+// out (32 MiB), stay allocated for the next cloud.
 constexpr uint64_t kKeptScratchWords = uint64_t(1) << 21;
+constexpr uint64_t kKeptScratchKeys = uint64_t(1) << 22;
 constexpr uint64_t kTile = 16;  // columns per tile side: a mask block's, a level-4 node's
 
 // The keys of a box of voxels as bit positions, z fastest (the order of packed keys). Each
@@ -83,6 +85,20 @@ struct VectorSink {
   void freeKey(const OcTreeKey& k) { free_keys.push_back(packKey(k)); }
   void occupiedKey(const OcTreeKey& k) { occupied_keys.push_back(packKey(k)); }
 };
+
+// Keys in parts (one per thread that read them out), taken as one sequence.
+using KeyParts = std::vector<std::vector<uint64_t>>;
+
+// f(key) for the keys at positions [begin, end) of the parts' concatenation.
+template <class F>
+void forEachKey(const KeyParts& parts, size_t begin, size_t end, F f) {
+  size_t base = 0;
+  for (const auto& part : parts) {
+    const size_t lo = std::max(begin, base), hi = std::min(end, base + part.size());
+    for (size_t i = lo; i < hi; ++i) f(part[i - base]);
+    base += part.size();
+  }
+}
 
 // Ray ends as OctoMap takes them: float points; a point beyond max range frees space up to
 // max range only and marks nothing occupied.
@@ -160,56 +176,88 @@ void walkRays(const octomap::OcTree& tree, const octomap::point3d& o, const RayE
   }
 }
 
+// One word of a column (64 voxels along z from z0) merged over the threads' bitsets, which
+// are zeroed for the next cloud; free minus occupied, minus the saturation mask's voxels.
+struct ColumnWord {
+  uint64_t free = 0, occupied = 0;
+  size_t skipped = 0;  // free voxels at the clamping minimum, left out
+};
+
+ColumnWord takeWord(std::vector<BitSink>& sinks, uint64_t w, SaturatedFree::ZRunReader& mask,
+                    uint64_t kx, uint64_t ky, uint64_t z0) {
+  ColumnWord c;
+  for (BitSink& s : sinks) {
+    if ((s.free_bits[w] | s.occupied_bits[w]) == 0) continue;
+    c.free |= s.free_bits[w];
+    c.occupied |= s.occupied_bits[w];
+    s.free_bits[w] = s.occupied_bits[w] = 0;
+  }
+  c.free &= ~c.occupied;  // occupied wins
+  if (c.free != 0) {
+    const uint64_t at_min = c.free & mask.run(kx, ky, z0);
+    c.skipped = size_t(__builtin_popcountll(at_min));
+    c.free &= ~at_min;
+  }
+  return c;
+}
+
+// The keys of four columns' words, (x, y), (x, y+1), (x+1, y), (x+1, y+1) with x, y, z0 even,
+// as the tree's finest nodes hold them: the (up to) eight voxels of a node one above the
+// leaves come one after the other, so they share their whole path but the last step.
+void emitQuad(const uint64_t (&bits)[4], const uint64_t (&column)[4], uint64_t z0,
+              std::vector<uint64_t>& out) {
+  const uint64_t any = bits[0] | bits[1] | bits[2] | bits[3];
+  for (uint64_t pairs = (any | (any >> 1)) & 0x5555555555555555ull; pairs; pairs &= pairs - 1) {
+    const unsigned b = unsigned(__builtin_ctzll(pairs));
+    for (int c = 0; c < 4; ++c) {
+      const uint64_t two = (bits[c] >> b) & 3;
+      if (two & 1) out.push_back(column[c] | (z0 + b));
+      if (two & 2) out.push_back(column[c] | (z0 + b + 1));
+    }
+  }
+}
+
 // Distinct free (minus occupied) and occupied keys from the per-thread bitsets, tile by tile
-// (within a tile x, then y, then z: keys that share most of their path in the tree), and the
-// bitsets zeroed for the next cloud. Free keys at the clamping minimum (the saturation mask)
-// are left out: a miss changes nothing there.
+// and within a tile by the tree's nodes one above the leaves (emitQuad): consecutive keys
+// share most of their path in the tree. The bitsets are zeroed for the next cloud. Free keys
+// at the clamping minimum (the saturation mask) are left out: a miss changes nothing there.
 size_t readBits(const KeyBox& box, std::vector<BitSink>& sinks, int threads,
-                const SaturatedFree& saturated, std::vector<uint64_t>& free,
-                std::vector<uint64_t>& occupied) {
+                const SaturatedFree& saturated, KeyParts& free, KeyParts& occupied) {
   const uint64_t tiles_y = (box.ny + kTile - 1) / kTile;
   const int64_t tiles = int64_t((box.nx + kTile - 1) / kTile * tiles_y);
-  std::vector<std::vector<uint64_t>> free_parts(threads), occupied_parts(threads);
+  free.resize(size_t(threads));
+  occupied.resize(size_t(threads));
+  for (int t = 0; t < threads; ++t) free[t].clear(), occupied[t].clear();  // capacity kept
   size_t skipped = 0;
 #pragma omp parallel num_threads(threads) reduction(+ : skipped)
   {
-    std::vector<uint64_t>& f = free_parts[threadId()];
-    std::vector<uint64_t>& o = occupied_parts[threadId()];
+    std::vector<uint64_t>& f = free[threadId()];
+    std::vector<uint64_t>& o = occupied[threadId()];
     SaturatedFree::ZRunReader mask(saturated);
-    // static: thread t gets the t-th range, so the parts concatenate in tile order
+    // static: thread t gets the t-th range, so the parts follow each other in tile order
 #pragma omp for schedule(static)
     for (int64_t t = 0; t < tiles; ++t) {
       const uint64_t x0 = uint64_t(t) / tiles_y * kTile, y0 = uint64_t(t) % tiles_y * kTile;
-      for (uint64_t x = x0; x < std::min(x0 + kTile, box.nx); ++x)
-        for (uint64_t y = y0; y < std::min(y0 + kTile, box.ny); ++y) {
-          const uint64_t kx = x + box.lo[0], ky = y + box.lo[1];
-          const uint64_t column = (kx << 32) | (ky << 16);
-          const uint64_t first = box.bit(x, y, 0) / 64;
+      for (uint64_t x = x0; x < std::min(x0 + kTile, box.nx); x += 2)
+        for (uint64_t y = y0; y < std::min(y0 + kTile, box.ny); y += 2)
           for (uint64_t j = 0; j < box.column_words; ++j) {
-            const uint64_t w = first + j;
-            uint64_t fw = 0, ow = 0;
-            for (BitSink& s : sinks) {
-              if ((s.free_bits[w] | s.occupied_bits[w]) == 0) continue;
-              fw |= s.free_bits[w];
-              ow |= s.occupied_bits[w];
-              s.free_bits[w] = s.occupied_bits[w] = 0;
-            }
-            fw &= ~ow;  // occupied wins
             const uint64_t z0 = box.lo[2] + 64 * j;
-            if (fw != 0) {
-              const uint64_t at_min = fw & mask.run(kx, ky, z0);
-              skipped += size_t(__builtin_popcountll(at_min));
-              fw &= ~at_min;
+            uint64_t free_bits[4] = {}, occupied_bits[4] = {}, column[4] = {};
+            for (int c = 0; c < 4; ++c) {
+              const uint64_t cx = x + (c >> 1), cy = y + (c & 1);
+              if (cx >= box.nx || cy >= box.ny) continue;
+              const uint64_t kx = cx + box.lo[0], ky = cy + box.lo[1];
+              column[c] = (kx << 32) | (ky << 16);
+              const ColumnWord word =
+                  takeWord(sinks, box.bit(cx, cy, 0) / 64 + j, mask, kx, ky, z0);
+              free_bits[c] = word.free;
+              occupied_bits[c] = word.occupied;
+              skipped += word.skipped;
             }
-            for (; fw; fw &= fw - 1) f.push_back(column | (z0 + __builtin_ctzll(fw)));
-            for (; ow; ow &= ow - 1) o.push_back(column | (z0 + __builtin_ctzll(ow)));
+            emitQuad(free_bits, column, z0, f);
+            emitQuad(occupied_bits, column, z0, o);
           }
-        }
     }
-  }
-  for (int t = 0; t < threads; ++t) {
-    free.insert(free.end(), free_parts[t].begin(), free_parts[t].end());
-    occupied.insert(occupied.end(), occupied_parts[t].begin(), occupied_parts[t].end());
   }
   return skipped;
 }
@@ -329,50 +377,53 @@ class LeafMaker {
   unsigned valid_ = 0;  // path_[0 .. valid_-1] belong to last_
 };
 
-// One hit or miss for every key (distinct, in tile order): existing leaves in parallel, the
-// rest serially.
+// One hit or miss for every key (distinct, in tile order; the parts one after the other):
+// existing leaves in parallel, the rest serially.
 // erase (misses only): an occupied voxel is set free at once (the dynamic-object eraser).
 // Keys of voxels that end at the clamping minimum are added to `saturated` (misses only).
 // Returns how many voxels were erased.
-size_t applyUpdates(octomap::OcTree& tree, const std::vector<uint64_t>& keys, bool hit, bool erase,
-                    int threads, std::vector<uint64_t>& saturated) {
+size_t applyUpdates(octomap::OcTree& tree, const KeyParts& keys, bool hit, bool erase, int threads,
+                    std::vector<uint64_t>& saturated) {
   const float update = hit ? tree.getProbHitLog() : tree.getProbMissLog();
   const float clamp_min = tree.getClampingThresMinLog();
   const float clamp_max = tree.getClampingThresMaxLog();
   const float occupied = tree.getOccupancyThresLog();
   erase = erase && !hit;
-  const int64_t n = int64_t(keys.size());
+  size_t n = 0;
+  for (const auto& part : keys) n += part.size();
   std::vector<std::vector<uint64_t>> deferred(threads), reached(threads);
   size_t erased = 0;
 #pragma omp parallel num_threads(threads) reduction(+ : erased)
   {
     LeafFinder finder(tree);
-    std::vector<uint64_t>& later = deferred[threadId()];
-    std::vector<uint64_t>& at_min = reached[threadId()];
-#pragma omp for schedule(static)
-    for (int64_t i = 0; i < n; ++i) {
-      OcTreeNode* leaf = finder.find(unpackKey(keys[i]));
-      if (leaf == nullptr) {
-        later.push_back(keys[i]);
-        continue;
-      }
-      const float value = leaf->getLogOdds();
-      if (erase && value > occupied) {
-        leaf->setLogOdds(clamp_min);
-        at_min.push_back(keys[i]);
-        ++erased;
-        continue;
-      }
-      // OctoMap's early abort: a clamped voxel does not move further the same way.
-      if (hit ? value >= clamp_max : value <= clamp_min) {
-        if (!hit) at_min.push_back(keys[i]);  // at the minimum, but not in the mask yet
-        continue;
-      }
-      tree.updateNodeLogOdds(leaf, update);
-      if (!hit && leaf->getLogOdds() <= clamp_min) at_min.push_back(keys[i]);
+#pragma omp for schedule(static)  // chunk c to thread c: deferred[] concatenates in order
+    for (int c = 0; c < threads; ++c) {
+      std::vector<uint64_t>& later = deferred[c];
+      std::vector<uint64_t>& at_min = reached[c];
+      forEachKey(keys, n * c / threads, n * (c + 1) / threads, [&](const uint64_t key) {
+        OcTreeNode* leaf = finder.find(unpackKey(key));
+        if (leaf == nullptr) {
+          later.push_back(key);
+          return;
+        }
+        const float value = leaf->getLogOdds();
+        if (erase && value > occupied) {
+          leaf->setLogOdds(clamp_min);
+          at_min.push_back(key);
+          ++erased;
+          return;
+        }
+        // OctoMap's early abort: a clamped voxel does not move further the same way.
+        if (hit ? value >= clamp_max : value <= clamp_min) {
+          if (!hit) at_min.push_back(key);  // at the minimum, but not in the mask yet
+          return;
+        }
+        tree.updateNodeLogOdds(leaf, update);
+        if (!hit && leaf->getLogOdds() <= clamp_min) at_min.push_back(key);
+      });
     }
   }
-  LeafMaker maker(tree, hit);  // the deferred keys, in order (the parts concatenate in order)
+  LeafMaker maker(tree, hit);  // the deferred keys, in order
   for (const auto& part : deferred)
     for (const uint64_t p : part) {
       const OcTreeKey k = unpackKey(p);
@@ -392,8 +443,8 @@ size_t applyUpdates(octomap::OcTree& tree, const std::vector<uint64_t>& keys, bo
 }
 
 // The box of keys a cloud's rays can touch: origin and (range-cut) end points, one voxel of
-// margin, x and y from a multiple of kTile (tiles then align with the mask's blocks); empty
-// (size 0) when a key is out of the map.
+// margin, x and y from a multiple of kTile (tiles then align with the mask's blocks), z from
+// an even key; empty (size 0) when a key is out of the map.
 KeyBox cloudBox(const octomap::OcTree& tree, const octomap::point3d& o,
                 const std::vector<octomap::point3d>& ends) {
   KeyBox box;
@@ -413,6 +464,7 @@ KeyBox cloudBox(const octomap::OcTree& tree, const octomap::point3d& o,
   }
   lo[0] &= ~octomap::key_type(kTile - 1);
   lo[1] &= ~octomap::key_type(kTile - 1);
+  lo[2] &= ~octomap::key_type(1);  // z0 even: emitQuad's pairs are the tree's
   box.lo = lo;
   box.setSize(hi[0] - lo[0] + 1u, hi[1] - lo[1] + 1u, hi[2] - lo[2] + 1u);
   return box;
@@ -459,7 +511,8 @@ InsertStats OccupancyMap::insertPointCloudParallel(const PointsRef& points,
     ends.in_range.push_back(near);
   }
 
-  std::vector<uint64_t> free, occupied;
+  KeyParts& free = scratch_.free_keys;
+  KeyParts& occupied = scratch_.occupied_keys;
   const KeyBox box = cloudBox(tree, o, ends.points);
   bool done = false;
   if (box.size() > 0 && box.words() * 64 <= kMaxBoxVoxels) {
@@ -474,21 +527,25 @@ InsertStats OccupancyMap::insertPointCloudParallel(const PointsRef& points,
         std::fill_n(s.occupied_bits, box.words(), 0);
       }
     }
-    if (box.words() > kKeptScratchWords) scratch_ = InsertScratch{};
   }
   if (!done) {
     std::vector<VectorSink> sinks(static_cast<size_t>(n));
     walkRays(tree, o, ends, sinks);
-    occupied = sortedUnion(sinks, true);
+    occupied.assign(1, sortedUnion(sinks, true));
     const std::vector<uint64_t> all_free = sortedUnion(sinks, false);
-    std::set_difference(all_free.begin(), all_free.end(), occupied.begin(), occupied.end(),
-                        std::back_inserter(free));
+    free.assign(1, {});
+    std::set_difference(all_free.begin(), all_free.end(), occupied[0].begin(), occupied[0].end(),
+                        std::back_inserter(free[0]));
   }
   std::vector<uint64_t> at_min, unused;
   stats.erased = applyUpdates(tree, free, false, erase, n, at_min);
   applyUpdates(tree, occupied, true, false, n, unused);
   for (const uint64_t p : at_min) saturated_.set(unpackKey(p));
-  for (const uint64_t p : occupied) saturated_.reset(unpackKey(p));  // hits raise them
+  for (const auto& part : occupied)
+    for (const uint64_t p : part) saturated_.reset(unpackKey(p));  // hits raise them
+  size_t keys = 0;
+  for (const auto& part : free) keys += part.capacity();
+  if (box.words() > kKeptScratchWords || keys > kKeptScratchKeys) scratch_ = InsertScratch{};
   return stats;
 }
 

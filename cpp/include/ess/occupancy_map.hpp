@@ -18,11 +18,14 @@ struct InsertStats {
   size_t skipped = 0;  // crossed voxels already at the clamping minimum (nothing to update)
 };
 
-// The per-thread bitsets of the parallel insertion (cloud_insertion.cpp), kept from cloud to
-// cloud and all zero between calls: fresh zeroed pages for a LiDAR cloud's box (~350k words
-// per set and thread) cost about as much as reading the bits out.
+// The per-thread buffers of the parallel insertion (cloud_insertion.cpp), kept from cloud to
+// cloud: fresh zeroed pages for a LiDAR cloud's box (~350k words per set and thread) and
+// growing key vectors (~1M keys) cost about as much as reading the bits out.
 struct InsertScratch {
-  std::vector<std::vector<uint64_t>> free_bits, occupied_bits;  // [thread][word]
+  // [thread][word], zero between calls
+  std::vector<std::vector<uint64_t>> free_bits, occupied_bits;
+  // [thread], the keys read out of the bitsets
+  std::vector<std::vector<uint64_t>> free_keys, occupied_keys;
 };
 
 class OccupancyMap {
