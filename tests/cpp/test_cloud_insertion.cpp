@@ -45,6 +45,9 @@ Points roomCloud(std::mt19937& rng, const Eigen::Vector3d& origin, int n) {
 }
 
 void expectSameLeaves(const OccupancyMap& a, const OccupancyMap& b) {
+  // the node counts too: threads create nodes without OctoMap's count, added up after
+  EXPECT_EQ(a.tree().size(), b.tree().size());
+  EXPECT_EQ(b.tree().size(), b.tree().calcNumNodes());
   const Leaves la = leaves(a), lb = leaves(b);
   ASSERT_EQ(la.size(), lb.size());
   size_t differ = 0;
