@@ -25,21 +25,25 @@ DenseGrid::DenseGrid(double resolution, const octomap::OcTreeKey& min_key,
 void DenseGrid::refreshClearance() {
   for (int d = 0; d < 3; ++d) brick_dims_[d] = (dims_[d] + (1 << kBrickShift) - 1) >> kBrickShift;
   const size_t n_bricks = size_t(brick_dims_[0]) * brick_dims_[1] * brick_dims_[2];
-  // The two fields are independent: one thread each.
+  // The two fields (and their bit words) are independent: one thread each.
 #pragma omp parallel for num_threads(2) schedule(static, 1)
   for (int field = 0; field < 2; ++field) {
     const bool ignore_unknown = field == 0;
     const std::vector<uint8_t> fine =
         chessboardClearance(data_, dims_, !ignore_unknown, !ignore_unknown);
     std::vector<uint8_t>& coarse = ignore_unknown ? clearance_occupied_ : clearance_stopping_;
+    std::vector<uint64_t>& words = ignore_unknown ? brick_occupied_ : brick_known_;
     coarse.assign(n_bricks, 255);
+    words.assign(n_bricks, 0);
     size_t i = 0;
     for (int z = 0; z < dims_[2]; ++z)
       for (int y = 0; y < dims_[1]; ++y) {
-        uint8_t* bricks = &coarse[brickIndex(0, y, z)];
+        const size_t row = brickIndex(0, y, z);
         for (int x = 0; x < dims_[0]; ++x, ++i) {
-          uint8_t& c = bricks[x >> kBrickShift];
+          uint8_t& c = coarse[row + (x >> kBrickShift)];
           c = std::min(c, fine[i]);
+          if (ignore_unknown ? data_[i] == kOccupied : data_[i] != kUnknown)
+            words[row + (x >> kBrickShift)] |= uint64_t(1) << brickBit(x, y, z);
         }
       }
   }

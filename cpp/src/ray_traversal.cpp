@@ -28,7 +28,7 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
                         octomap::OcTreeKey* hit_key) const {
   octomap::OcTreeKey key;
   if (!coordToKeyChecked(origin, key)) return false;
-  const int8_t start_state = state(key);
+  const int8_t start_state = clearance_valid_ ? brickState(key) : state(key);
   if (start_state == kOccupied) {
     end = keyToCoord(key);
     if (hit_key) *hit_key = key;
@@ -84,9 +84,10 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
       // OctoMap's key-overflow test cannot fire here; only the stepped axis can leave the box.
       int r[3] = {k[0] - min_key_[0], k[1] - min_key_[1], k[2] - min_key_[2]};
       std::ptrdiff_t idx = std::ptrdiff_t(linear(r[0], r[1], r[2]));
+      size_t brick = brickIndex(r[0], r[1], r[2]);
       bool left = false;
       while (!left) {
-        const int c = clear ? clear[brickIndex(r[0], r[1], r[2])] : 0;
+        const int c = clear ? clear[brick] : 0;
         const double t_jump = t_enter + (c - 1 - 1e-6) * jump_unit;
         if (c >= 2 && t_jump < exact_from) {
           // Every voxel within (c - 1) of this brick is clear: restart the walk further on, at
@@ -99,7 +100,10 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
             left |= unsigned(r[j]) >= unsigned(dims_[j]);
           }
           t_enter = t_jump;
-          if (!left) idx = std::ptrdiff_t(linear(r[0], r[1], r[2]));
+          if (!left) {
+            idx = std::ptrdiff_t(linear(r[0], r[1], r[2]));
+            brick = brickIndex(r[0], r[1], r[2]);
+          }
           continue;  // the landing voxel is clear too
         }
         // One step: OctoMap's minimum search, ties included; D is a constant in each branch.
@@ -112,6 +116,13 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
         });
         if (t_enter > exact_from && exactDistSq() > max_range_sq) return finish(false);
         if (left) break;
+        if (clear) {  // the states' bit words are made with the clearance fields
+          brick = brickIndex(r[0], r[1], r[2]);
+          const uint64_t bit = uint64_t(1) << brickBit(r[0], r[1], r[2]);
+          if (brick_occupied_[brick] & bit) return finish(true);
+          if (!ignore_unknown && !(brick_known_[brick] & bit)) return finish(false);
+          continue;
+        }
         const int8_t state = data_[idx];
         if (state == kOccupied) return finish(true);
         if (state == kUnknown && !ignore_unknown) return finish(false);

@@ -118,8 +118,25 @@ class DenseGrid {
            size_t(brick_dims_[0]) *
                (size_t(ry >> kBrickShift) + size_t(brick_dims_[1]) * size_t(rz >> kBrickShift));
   }
+  // A voxel's bit in its brick's word (x fastest, as the voxels' order).
+  static unsigned brickBit(int rx, int ry, int rz) {
+    return unsigned(rx & 3) | (unsigned(ry & 3) << 2) | (unsigned(rz & 3) << 4);
+  }
   std::array<int, 3> brick_dims_{0, 0, 0};
   std::vector<uint8_t> clearance_occupied_, clearance_stopping_;
+  // The states again, a brick's 64 voxels in one word (occupied / known), made with the
+  // clearance fields: castRay's per-step test reads 2 MB of these where it would read an
+  // 18 MB byte array (the sample hall), and the hot part of it stays in cache.
+  std::vector<uint64_t> brick_occupied_, brick_known_;
+  // state() from the bit words (valid with the clearance fields).
+  int8_t brickState(const octomap::OcTreeKey& key) const {
+    if (!inside(key)) return kUnknown;
+    const int rx = int(key[0]) - min_key_[0], ry = int(key[1]) - min_key_[1],
+              rz = int(key[2]) - min_key_[2];
+    const size_t b = brickIndex(rx, ry, rz);
+    const uint64_t bit = uint64_t(1) << brickBit(rx, ry, rz);
+    return (brick_occupied_[b] & bit) ? kOccupied : (brick_known_[b] & bit) ? kFree : kUnknown;
+  }
   bool clearance_valid_ = false;
 };
 
