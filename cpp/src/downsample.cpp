@@ -1,5 +1,5 @@
-// Voxel centroids with one hash lookup per point: numpy's unique + bincount sorted the whole
-// cloud for what is a grouping.
+// Voxel centroids and first points with one hash lookup per point: numpy's unique + bincount
+// sorted the whole cloud for what is a grouping.
 #include "ess/downsample.hpp"
 
 #include <algorithm>
@@ -8,7 +8,6 @@
 #include <cstdint>
 #include <numeric>
 #include <stdexcept>
-#include <unordered_map>
 #include <vector>
 
 namespace ess {
@@ -61,6 +60,30 @@ void cellKeys(const PointsRef& points, double voxel, std::vector<uint64_t>& keys
   }
 }
 
+// A set of keys by open addressing over key + 1 (0: empty), at most half full: a TLS scan
+// has millions of points, and a node-based set or map costs more than the rest of the pass.
+class KeySet {
+ public:
+  explicit KeySet(size_t keys) {
+    while ((size_t(1) << bits_) < 2 * keys) ++bits_;
+    table_.assign(size_t(1) << bits_, 0);
+  }
+  size_t slots() const { return table_.size(); }
+  // The slot of `key` (stable: nothing is ever removed); added: it was not in the set yet.
+  size_t insert(uint64_t key, bool& added) {
+    const uint64_t k = key + 1;
+    size_t slot = size_t((k * 0x9E3779B97F4A7C15ull) >> (64 - bits_));  // Fibonacci hashing
+    while (table_[slot] != 0 && table_[slot] != k) slot = (slot + 1) & (table_.size() - 1);
+    added = table_[slot] == 0;
+    table_[slot] = k;
+    return slot;
+  }
+
+ private:
+  int bits_ = 4;
+  std::vector<uint64_t> table_;
+};
+
 }  // namespace
 
 Points voxelCentroids(const PointsRef& points, double voxel) {
@@ -69,17 +92,19 @@ Points voxelCentroids(const PointsRef& points, double voxel) {
   cellKeys(points, voxel, keys, rows);
   const size_t m = keys.size();
   // Groups in order of first appearance; sums in input order (as bincount adds them).
-  std::unordered_map<uint64_t, size_t> group_of;
-  group_of.reserve(m / 2 + 1);
+  KeySet set(m);
+  std::vector<uint32_t> group_of(set.slots());  // per slot of the set
   std::vector<uint64_t> group_key;
   std::vector<std::array<double, 4>> sums;  // x, y, z, count
   for (size_t i = 0; i < m; ++i) {
-    const auto [it, added] = group_of.try_emplace(keys[i], group_key.size());
+    bool added;
+    const size_t slot = set.insert(keys[i], added);
     if (added) {
+      group_of[slot] = uint32_t(group_key.size());
       group_key.push_back(keys[i]);
       sums.push_back({0.0, 0.0, 0.0, 0.0});
     }
-    std::array<double, 4>& s = sums[it->second];
+    std::array<double, 4>& s = sums[group_of[slot]];
     for (int d = 0; d < 3; ++d) s[d] += points(rows[i], d);
     s[3] += 1.0;
   }
@@ -97,21 +122,12 @@ std::vector<int64_t> firstPerVoxel(const PointsRef& points, double voxel) {
   std::vector<uint64_t> keys;
   std::vector<Eigen::Index> rows;
   cellKeys(points, voxel, keys, rows);
-  // Open addressing over key + 1 (0: empty), at most half full: a TLS scan has millions of
-  // points, and a node-based set would cost more than the rest of the pass.
-  int bits = 4;
-  while ((size_t(1) << bits) < 2 * keys.size()) ++bits;
-  const size_t size = size_t(1) << bits;
-  std::vector<uint64_t> table(size, 0);
+  KeySet set(keys.size());
   std::vector<int64_t> first;
   for (size_t i = 0; i < keys.size(); ++i) {
-    const uint64_t k = keys[i] + 1;
-    size_t slot = size_t((k * 0x9E3779B97F4A7C15ull) >> (64 - bits));  // Fibonacci hashing
-    while (table[slot] != 0 && table[slot] != k) slot = (slot + 1) & (size - 1);
-    if (table[slot] == 0) {
-      table[slot] = k;
-      first.push_back(int64_t(rows[i]));
-    }
+    bool added;
+    set.insert(keys[i], added);
+    if (added) first.push_back(int64_t(rows[i]));
   }
   return first;
 }
