@@ -7,9 +7,9 @@
 //  2. The bitsets are merged and read out tile by tile (16 x 16 columns of z, aligned with
 //     the saturation mask's blocks and the tree's nodes), the saturated voxels masked a word
 //     at a time. The bitsets are the map's scratch: zeroed as they are read, reused.
-//  3. Voxels that already exist are updated in parallel (leaf values only: the tree's
-//     structure does not change, so threads never touch the same memory); new voxels and
-//     voxels inside pruned nodes go through OctoMap's own updateNode, one by one.
+//  3. The keys update the tree (leaf_updates.cpp): voxels that already exist in parallel,
+//     new voxels and voxels inside pruned nodes in parallel too, tile by tile, each thread in
+//     subtrees only its tiles reach.
 // With erase, the dynamic-object eraser (§3.4.3) rides along: occupied voxels the rays cross
 // (not those holding a point of this cloud) are set free, as eraseAlongRays followed by the
 // insertion would leave them, without walking the rays twice.
@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "ess/keys.hpp"
+#include "ess/leaf_updates.hpp"
 #include "ess/occupancy_map.hpp"
 #include "ess/parallel.hpp"
 #include "ess/ray_walker.hpp"
@@ -37,7 +38,6 @@ constexpr uint64_t kMaxBoxVoxels = uint64_t(1) << 30;
 // out (32 MiB), stay allocated for the next cloud.
 constexpr uint64_t kKeptScratchWords = uint64_t(1) << 21;
 constexpr uint64_t kKeptScratchKeys = uint64_t(1) << 22;
-constexpr uint64_t kTile = 16;  // columns per tile side: a mask block's, a level-4 node's
 
 // The keys of a box of voxels as bit positions, z fastest (the order of packed keys). Each
 // (x, y) column of z is padded to whole 64-bit words, so a word never spans two columns: it
@@ -85,20 +85,6 @@ struct VectorSink {
   void freeKey(const OcTreeKey& k) { free_keys.push_back(packKey(k)); }
   void occupiedKey(const OcTreeKey& k) { occupied_keys.push_back(packKey(k)); }
 };
-
-// Keys in parts (one per thread that read them out), taken as one sequence.
-using KeyParts = std::vector<std::vector<uint64_t>>;
-
-// f(key) for the keys at positions [begin, end) of the parts' concatenation.
-template <class F>
-void forEachKey(const KeyParts& parts, size_t begin, size_t end, F f) {
-  size_t base = 0;
-  for (const auto& part : parts) {
-    const size_t lo = std::max(begin, base), hi = std::min(end, base + part.size());
-    for (size_t i = lo; i < hi; ++i) f(part[i - base]);
-    base += part.size();
-  }
-}
 
 // Ray ends as OctoMap takes them: float points; a point beyond max range frees space up to
 // max range only and marks nothing occupied.
@@ -272,290 +258,6 @@ std::vector<uint64_t> sortedUnion(std::vector<VectorSink>& sinks, bool occupied)
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
   return out;
-}
-
-// The level from which a descent for key k can go on along the cached path of the previous
-// key `last` (levels path[0 .. valid-1] cached): the levels both keys share; 0 when nothing
-// is cached.
-unsigned resumeDepth(const OcTreeKey& k, const OcTreeKey& last, unsigned valid, unsigned depth) {
-  if (valid == 0) return 0;
-  const unsigned diff = unsigned((k[0] ^ last[0]) | (k[1] ^ last[1]) | (k[2] ^ last[2]));
-  const unsigned shared = diff ? depth - (32 - __builtin_clz(diff)) : depth;
-  return std::min(shared, valid - 1);
-}
-
-// Finds the leaf of a key at the finest depth, reusing the path of the previous key: keys in
-// tile order share most of it, so a lookup descends a level or two, not sixteen.
-class LeafFinder {
- public:
-  explicit LeafFinder(const octomap::OcTree& tree) : tree_(tree), depth_(tree.getTreeDepth()) {}
-
-  // nullptr when the voxel does not exist at the finest depth (new, or inside a pruned node).
-  OcTreeNode* find(const OcTreeKey& k) {
-    unsigned d = resumeDepth(k, last_, valid_, depth_);
-    if (valid_ == 0) {
-      path_[0] = tree_.getRoot();
-      if (path_[0] == nullptr) return nullptr;
-    }
-    last_ = k;
-    for (; d < depth_; ++d) {
-      const unsigned child = octomap::computeChildIdx(k, int(depth_ - 1 - d));
-      if (!tree_.nodeChildExists(path_[d], child)) {
-        valid_ = d + 1;
-        return nullptr;
-      }
-      path_[d + 1] = const_cast<OcTreeNode*>(tree_.getNodeChild(path_[d], child));
-    }
-    valid_ = depth_ + 1;
-    return path_[depth_];
-  }
-
- private:
-  const octomap::OcTree& tree_;
-  const unsigned depth_;
-  OcTreeNode* path_[17] = {};
-  OcTreeKey last_;
-  unsigned valid_ = 0;  // path_[0 .. valid_-1] belong to last_
-};
-
-// OctoMap counts its nodes in a protected member that createNodeChild bumps, so threads that
-// create nodes in disjoint subtrees at once would race on it. They create them here instead,
-// as OctoMap's allocNodeChildren and createNodeChild do but without the count, and the count
-// is added once after them. The members are reached as a derived class may name them.
-struct TreeAccess : octomap::OcTree {
-  static void addNodes(octomap::OcTree& tree, size_t created) {
-    tree.*(&TreeAccess::tree_size) += created;
-    if (created > 0) tree.*(&TreeAccess::size_changed) = true;
-  }
-};
-struct NodeAccess : OcTreeNode {
-  static OcTreeNode* newChild(OcTreeNode* node, unsigned i) {
-    octomap::AbstractOcTreeNode**& children = node->*(&NodeAccess::children);
-    if (children == nullptr) {
-      children = new octomap::AbstractOcTreeNode*[8];
-      std::fill_n(children, 8, nullptr);
-    }
-    OcTreeNode* child = new OcTreeNode();
-    children[i] = child;
-    return child;
-  }
-};
-
-// What LeafMaker::update did with a key.
-enum class Outcome { kUpdated, kUnchanged, kErased, kBlocked };
-
-// OctoMap's updateNode(key, hit, lazy_eval = true) for keys in tile order, reusing the
-// previous key's path: keys without a finest leaf (new voxels, voxels inside pruned nodes)
-// cost an allocation each, not two descents from the root (search, then the recursion).
-// The same tree results: a pruned leaf on the way is expanded unless the update's early
-// abort holds there (clamped the update's way), missing children are created, and the leaf
-// gets the update. With erase (misses only), a voxel inside a pruned occupied node is set to
-// the clamping minimum instead, as setNodeValue(key, min, lazy_eval = true) does (the
-// dynamic-object eraser). Nodes are never deleted here, so the cached path stays valid.
-//
-// owned_depth > 0: a thread's maker, in the subtrees below that depth which only its keys
-// reach. It creates and expands nodes there only, without OctoMap's count (added up by the
-// caller, created()); a key that needs a change higher up is kBlocked, left for a serial maker.
-class LeafMaker {
- public:
-  LeafMaker(octomap::OcTree& tree, bool hit, bool erase, unsigned owned_depth = 0)
-      : tree_(tree),
-        depth_(tree.getTreeDepth()),
-        owned_depth_(owned_depth),
-        hit_(hit),
-        erase_(erase && !hit),
-        update_(hit ? tree.getProbHitLog() : tree.getProbMissLog()) {}
-
-  // leaf: the updated (or erased) leaf, or the pruned node holding k when nothing changed.
-  Outcome update(const OcTreeKey& k, OcTreeNode*& leaf) {
-    if (tree_.getRoot() == nullptr) {  // an empty tree: OctoMap creates the root
-      if (owned_depth_ > 0) return Outcome::kBlocked;
-      valid_ = 0;
-      leaf = tree_.updateNode(k, hit_, true);
-      return Outcome::kUpdated;
-    }
-    unsigned d = resumeDepth(k, last_, valid_, depth_);
-    if (valid_ == 0) path_[0] = tree_.getRoot();
-    last_ = k;
-    bool created = false;
-    for (; d < depth_; ++d) {
-      OcTreeNode* node = path_[d];
-      const unsigned child = octomap::computeChildIdx(k, int(depth_ - 1 - d));
-      if (!tree_.nodeChildExists(node, child)) {
-        if (d < owned_depth_) {
-          valid_ = d + 1;
-          return Outcome::kBlocked;
-        }
-        if (!created && !tree_.nodeHasChildren(node)) {  // a pruned leaf holding k
-          const float v = node->getLogOdds();
-          if (erase_ && tree_.isNodeOccupied(node)) return erase(k, d);
-          if (hit_ ? v >= tree_.getClampingThresMaxLog() : v <= tree_.getClampingThresMinLog()) {
-            valid_ = d + 1;
-            leaf = node;
-            return Outcome::kUnchanged;  // the early abort
-          }
-          expand(node);
-        } else {
-          newChild(node, child);
-          created = true;
-        }
-      }
-      path_[d + 1] = tree_.getNodeChild(node, child);
-    }
-    valid_ = depth_ + 1;
-    leaf = path_[depth_];
-    if (erase_ && !created && tree_.isNodeOccupied(leaf)) {  // a copy of an expanded node
-      leaf->setLogOdds(tree_.getClampingThresMinLog());
-      return Outcome::kErased;
-    }
-    tree_.updateNodeLogOdds(leaf, update_);
-    return Outcome::kUpdated;
-  }
-  size_t created() const { return created_; }
-
- private:
-  // The pruned occupied node path_[d] expanded down to k's leaf, which is set free.
-  Outcome erase(const OcTreeKey& k, unsigned d) {
-    for (; d < depth_; ++d) {
-      expand(path_[d]);
-      path_[d + 1] = tree_.getNodeChild(path_[d], octomap::computeChildIdx(k, int(depth_ - 1 - d)));
-    }
-    valid_ = depth_ + 1;
-    path_[depth_]->setLogOdds(tree_.getClampingThresMinLog());
-    return Outcome::kErased;
-  }
-  void newChild(OcTreeNode* node, unsigned i) {
-    if (owned_depth_ == 0) {
-      tree_.createNodeChild(node, i);
-    } else {
-      NodeAccess::newChild(node, i);
-      ++created_;
-    }
-  }
-  void expand(OcTreeNode* node) {  // OctoMap's expandNode
-    for (unsigned i = 0; i < 8; ++i) {
-      newChild(node, i);
-      tree_.getNodeChild(node, i)->copyData(*node);
-    }
-  }
-
-  octomap::OcTree& tree_;
-  const unsigned depth_, owned_depth_;
-  const bool hit_, erase_;
-  const float update_;
-  OcTreeNode* path_[17] = {};
-  OcTreeKey last_;
-  unsigned valid_ = 0;  // path_[0 .. valid_-1] belong to last_
-  size_t created_ = 0;
-};
-
-// The tile (kTile x kTile columns) of a packed key: the subtree below depth 12 that holds it.
-uint64_t tileOf(uint64_t p) { return ((p >> (32 + 4)) << 12) | ((p >> (16 + 4)) & 0xFFF); }
-static_assert(kTile == 16, "tileOf and the owned depth assume tiles of 16 x 16 columns");
-
-// `chunks` + 1 positions in the parts' concatenation (tile order): about equal shares, each
-// start moved on to where a tile begins, so no tile (no subtree below depth 12) is shared.
-std::vector<size_t> tileChunks(const KeyParts& parts, int chunks) {
-  size_t n = 0;
-  for (const auto& part : parts) n += part.size();
-  auto at = [&](size_t i) {
-    for (const auto& part : parts) {
-      if (i < part.size()) return part[i];
-      i -= part.size();
-    }
-    return uint64_t(0);
-  };
-  std::vector<size_t> bounds{0};
-  for (int c = 1; c < chunks; ++c) {
-    size_t b = std::max(bounds.back(), n * size_t(c) / size_t(chunks));
-    while (b > 0 && b < n && tileOf(at(b)) == tileOf(at(b - 1))) ++b;
-    bounds.push_back(b);
-  }
-  bounds.push_back(n);
-  return bounds;
-}
-
-// One hit or miss for every key (distinct; the parts one after the other): existing leaves in
-// parallel, then new voxels and voxels inside pruned nodes (LeafMaker) in parallel when the
-// keys come tile by tile (tiled), tile by tile, and serially what that leaves.
-// erase (misses only): an occupied voxel is set free at once (the dynamic-object eraser).
-// Keys of voxels that end at the clamping minimum are added to `saturated` (misses only).
-// Returns how many voxels were erased.
-size_t applyUpdates(octomap::OcTree& tree, const KeyParts& keys, bool tiled, bool hit, bool erase,
-                    int threads, std::vector<uint64_t>& saturated) {
-  const float update = hit ? tree.getProbHitLog() : tree.getProbMissLog();
-  const float clamp_min = tree.getClampingThresMinLog();
-  const float clamp_max = tree.getClampingThresMaxLog();
-  const float occupied = tree.getOccupancyThresLog();
-  erase = erase && !hit;
-  size_t n = 0;
-  for (const auto& part : keys) n += part.size();
-  KeyParts deferred(threads), blocked(threads), reached(threads);
-  size_t erased = 0;
-#pragma omp parallel num_threads(threads) reduction(+ : erased)
-  {
-    LeafFinder finder(tree);
-#pragma omp for schedule(static)  // chunk c to thread c: deferred[] follow each other in order
-    for (int c = 0; c < threads; ++c) {
-      std::vector<uint64_t>& later = deferred[c];
-      std::vector<uint64_t>& at_min = reached[c];
-      forEachKey(keys, n * c / threads, n * (c + 1) / threads, [&](const uint64_t key) {
-        OcTreeNode* leaf = finder.find(unpackKey(key));
-        if (leaf == nullptr) {
-          later.push_back(key);
-          return;
-        }
-        const float value = leaf->getLogOdds();
-        if (erase && value > occupied) {
-          leaf->setLogOdds(clamp_min);
-          at_min.push_back(key);
-          ++erased;
-          return;
-        }
-        // OctoMap's early abort: a clamped voxel does not move further the same way.
-        if (hit ? value >= clamp_max : value <= clamp_min) {
-          if (!hit) at_min.push_back(key);  // at the minimum, but not in the mask yet
-          return;
-        }
-        tree.updateNodeLogOdds(leaf, update);
-        if (!hit && leaf->getLogOdds() <= clamp_min) at_min.push_back(key);
-      });
-    }
-  }
-  // One key through a maker: its erasure or minimum noted; false when it was blocked.
-  auto make = [&](LeafMaker& maker, uint64_t key, std::vector<uint64_t>& at_min, size_t& count) {
-    OcTreeNode* leaf = nullptr;
-    const Outcome outcome = maker.update(unpackKey(key), leaf);
-    if (outcome == Outcome::kBlocked) return false;
-    if (outcome == Outcome::kErased) {
-      ++count;
-      at_min.push_back(key);
-    } else if (!hit && leaf->getLogOdds() <= clamp_min) {
-      at_min.push_back(key);
-    }
-    return true;
-  };
-  if (tiled && threads > 1 && tree.getRoot() != nullptr) {
-    const std::vector<size_t> bounds = tileChunks(deferred, threads);
-    size_t created = 0;
-#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : erased, created)
-    for (int c = 0; c < threads; ++c) {
-      LeafMaker maker(tree, hit, erase, tree.getTreeDepth() - 4);
-      std::vector<uint64_t>& at_min = reached[c];
-      forEachKey(deferred, bounds[c], bounds[c + 1], [&](const uint64_t key) {
-        if (!make(maker, key, at_min, erased)) blocked[c].push_back(key);
-      });
-      created += maker.created();
-    }
-    TreeAccess::addNodes(tree, created);
-  } else {
-    blocked.swap(deferred);
-  }
-  LeafMaker maker(tree, hit, erase);  // what is left, in order
-  for (const auto& part : blocked)
-    for (const uint64_t key : part) make(maker, key, saturated, erased);
-  for (const auto& part : reached) saturated.insert(saturated.end(), part.begin(), part.end());
-  return erased;
 }
 
 // The box of keys a cloud's rays can touch: origin and (range-cut) end points, one voxel of
