@@ -42,24 +42,23 @@ class LazAppendFile:
         self.count = int(count)  # points in the file, also those waiting or not flushed yet
         self._out = None  # the open laspy writer or appender, between flushes
         self._waiting: list[np.ndarray] = []  # rows not compressed yet (fewer than _BATCH)
-        self._waiting_n = 0
         self._metres = None  # a new file's offset: from its first cloud, however batched
 
     def append(self, rows: np.ndarray) -> None:
         """Adds the rows (finite); they are compressed _BATCH at a time, or at flush()."""
         if self.count == 0 and len(rows):
             self._metres = laz.first_metres(rows)
-        self._waiting.append(rows)
-        self._waiting_n += len(rows)
+        if len(rows):
+            self._waiting.append(rows)
         self.count += len(rows)
-        if self._waiting_n >= _BATCH:
+        if sum(map(len, self._waiting)) >= _BATCH:
             self._compress()
 
     def _compress(self) -> None:
-        if not self._waiting_n:
+        if not self._waiting:
             return
         rows = np.concatenate(self._waiting)
-        self._waiting, self._waiting_n = [], 0
+        self._waiting = []
         if self._out is None:
             self._open()
         header = self._out.header
@@ -135,7 +134,7 @@ class LazAppendFile:
 
     def drop(self) -> None:
         """Closes the file without caring what it holds (it is removed next)."""
-        self._waiting, self._waiting_n = [], 0
+        self._waiting = []
         if self._out is not None:
             out, self._out = self._out, None
             with contextlib.suppress(*laz.ERRORS):
