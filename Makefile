@@ -45,10 +45,12 @@ apt:
 		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
 	fi
 
+# wheel: install runs with --no-build-isolation, so a dependency that comes only as an sdist
+# (empy, for the ROS wheels) builds with the venv's own setuptools, which needs it.
 venv:
 	@[ -x $(PY) ] || python3 -m venv $(if $(ROS_DISTRO),--system-site-packages) $(VENV)
 	@$(PIP) install -q --upgrade pip >/dev/null
-	@$(PIP) install -q "scikit-build-core>=0.10" "pybind11>=2.12" cmake ninja
+	@$(PIP) install -q "scikit-build-core>=0.10" "pybind11>=2.12" cmake ninja wheel
 
 test: install ctest pytest
 
