@@ -10,6 +10,7 @@ if(OpenMP_CXX_FOUND)
   target_link_libraries(ess_core PUBLIC OpenMP::OpenMP_CXX)
 endif()
 target_compile_options(ess_core PRIVATE -Wall -Wextra -Wno-unused-parameter)
-# The reverse TLS selection must compute numpy's ranges bit for bit: no fused multiply-add.
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/tls_select.cpp PROPERTIES
-  COMPILE_OPTIONS -ffp-contract=off)
+# The reverse TLS selection and the LiDAR's turns must compute numpy's values bit for bit: no
+# fused multiply-add.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/tls_select.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/yaw_frames.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

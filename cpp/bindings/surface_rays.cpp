@@ -5,6 +5,9 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include <algorithm>
+#include <vector>
+
 namespace py = pybind11;
 
 void define_surface_rays(py::module_& m) {
@@ -30,5 +33,34 @@ void define_surface_rays(py::module_& m) {
             return py::make_tuple(hit, range, end);
           },
           py::arg("origin"), py::arg("directions"), py::arg("max_range") = -1.0,
-          py::arg("max_continue") = 3, py::arg("threads") = 0);
+          py::arg("max_continue") = 3, py::arg("threads") = 0)
+      .def(
+          "cast_hits",
+          [](const ess::SurfelField& f, const Eigen::Vector3d& origin,
+             const ess::PointsRef& directions, double max_range, int max_continue, int threads) {
+            const Eigen::Index n = directions.rows();
+            std::vector<uint8_t> hit(n);
+            std::vector<double> range(n), end(3 * size_t(n));
+            {
+              py::gil_scoped_release release;
+              f.castRays(origin, directions, max_range, max_continue, threads, hit.data(),
+                         range.data(), end.data());
+            }
+            const py::ssize_t m = std::count(hit.begin(), hit.end(), uint8_t(1));
+            py::array_t<int64_t> rays(m);
+            py::array_t<double> ranges(m);
+            py::array_t<double> ends({m, py::ssize_t(3)});
+            int64_t* r = rays.mutable_data();
+            double *g = ranges.mutable_data(), *e = ends.mutable_data();
+            for (Eigen::Index i = 0; i < n; ++i) {
+              if (!hit[i]) continue;
+              *r++ = i, *g++ = range[i];
+              for (int a = 0; a < 3; ++a) *e++ = end[3 * size_t(i) + a];
+            }
+            return py::make_tuple(rays, ranges, ends);
+          },
+          py::arg("origin"), py::arg("directions"), py::arg("max_range") = -1.0,
+          py::arg("max_continue") = 3, py::arg("threads") = 0,
+          "cast_rays for the rays that hit only: (M,) int64 ray rows, ascending, their ranges\n"
+          "and (M, 3) end-voxel centres (a LiDAR scan's misses need no copies).");
 }

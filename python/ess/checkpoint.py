@@ -38,6 +38,8 @@ from ess.sim.clouds import CloudWriter
 CHECKPOINT = "checkpoint.pkl"
 FORMAT = 3  # 3: a LAZ cloud grows as LAZ, its state is head and tail bytes; 2: the mission
 #   pickle zlib-compressed as a whole
+# Objects that are never shared, a journal or a cloud file: pickled as they are.
+_PLAIN = frozenset({float, int, bool, str, bytes, tuple, list, dict, type(None)})
 _writers: dict[str, threading.Thread] = {}  # folder -> the thread writing its checkpoint
 _failures: dict[str, BaseException] = {}  # folder -> what its last writer raised
 
@@ -48,6 +50,8 @@ class _Pickler(pickle.Pickler):
         self.folder, self.shared = folder, {id(v): k for k, v in shared.items()}
 
     def persistent_id(self, obj):
+        if type(obj) in _PLAIN:  # most of the ~50k objects of a mission: no lookups for them
+            return None
         name = self.shared.get(id(obj))
         if name is not None:
             return ("shared", name)

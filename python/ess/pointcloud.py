@@ -13,6 +13,14 @@ import numpy as np
 from ess import _core
 
 
+def finite_rows(points: np.ndarray) -> np.ndarray:
+    """(N,) bool: the rows of an (N,3) array whose three values are all finite. The same as
+    np.isfinite(points).all(axis=1), which reduces rows of three slowly: 5 ms for a LiDAR
+    cloud, where three column ands take 0.7 ms."""
+    f = np.isfinite(points)
+    return f[:, 0] & f[:, 1] & f[:, 2]
+
+
 def _voxel_labels(points: np.ndarray, voxel: float) -> np.ndarray:
     """One label per point, equal for the points of one voxel (floor(p / voxel)): an int64
     per point, or (N, 3) int64 rows for a huge extent at a tiny voxel."""
@@ -63,7 +71,7 @@ def downsample(points: np.ndarray, voxel: float, method: str = "centroid",
             raise ValueError(f"voxel must be > 0 m, got {voxel}")
         # The same grouping and sums in C++ (the LiDAR's hot path), bit for bit.
         return _core._voxel_centroids(np.ascontiguousarray(pts), float(voxel))
-    finite = np.flatnonzero(np.isfinite(pts).all(axis=1))
+    finite = np.flatnonzero(finite_rows(pts))
     pts = pts[finite]
     inverse, first = voxel_groups(pts, voxel)
     if method == "first":

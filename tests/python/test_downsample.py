@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ess.pointcloud import downsample, voxel_groups
+from ess.pointcloud import downsample, finite_rows, voxel_groups
 
 
 def numpy_centroids(points: np.ndarray, voxel: float) -> np.ndarray:
@@ -67,3 +67,15 @@ def test_first_per_voxel_equals_numpys_first_points(voxel):
     assert np.array_equal(got, np.sort(want))
     with pytest.raises(ValueError, match="voxel"):
         first_per_voxel(pts, 0.0)
+
+
+def test_finite_rows_marks_rows_with_any_nan_or_inf():
+    rng = np.random.default_rng(3)
+    pts = rng.normal(size=(1000, 3))
+    for bad, col in ((np.nan, 0), (np.inf, 1), (-np.inf, 2), (np.nan, 2)):
+        pts[rng.integers(0, 1000, 40), col] = bad
+    got = finite_rows(pts)
+    assert got.dtype == bool and got.shape == (1000,)
+    assert np.array_equal(got, np.isfinite(pts).all(axis=1))
+    assert 0 < got.sum() < 1000
+    assert finite_rows(np.zeros((0, 3))).shape == (0,)

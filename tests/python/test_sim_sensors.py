@@ -321,6 +321,31 @@ def test_surfels_need_enough_points_and_fall_back_to_the_entry_face():
     for y in (0.05, 1.05, 2.05):
         hit, r, _ = surface_hits(world, np.array([-1.0, y, 0.05]), np.array([[1.0, 0.0, 0.0]]),
                                  10.0)
-        assert hit.all()
+        assert list(hit) == [0]
         ranges.append(r[0])
     np.testing.assert_allclose(ranges, [1.05, 1.15, 1.1], atol=1e-4)
+
+
+def test_lidar_turns_are_numpys_arithmetic_bit_for_bit():
+    """The C++ turns (ess._core._rotate_yaw, _reframe) give the numpy formulas' exact values:
+    a mission's clouds, and so its maps and scan positions, stay as they were."""
+    from ess.sim.lidar import _rotate, reframe
+
+    rng = np.random.default_rng(8)
+    v = rng.normal(0.0, 20.0, (5000, 3))
+    for yaw in (0.0, 1.234, -2.9, np.pi):
+        c, s = np.cos(yaw), np.sin(yaw)
+        numpy_turn = np.stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1], v[:, 2]], 1)
+        assert np.array_equal(_rotate(v, yaw), numpy_turn)
+    o, n = np.array([3.2, -1.1, 0.4]), np.array([3.25, -1.0, 0.4])
+
+    def numpy_rotate(p, yaw):
+        c, s = np.cos(yaw), np.sin(yaw)
+        return np.stack([c * p[:, 0] - s * p[:, 1], s * p[:, 0] + c * p[:, 1], p[:, 2]], 1)
+
+    expected = numpy_rotate(numpy_rotate(v - o, -0.7), 0.71) + n
+    got = reframe(v, o, 0.7, n, 0.71)
+    assert np.array_equal(got, expected)
+    back = reframe(got, n, 0.71, o, 0.7)
+    np.testing.assert_allclose(back, v, atol=1e-12)
+    assert reframe(np.zeros((0, 3)), o, 0.7, n, 0.71).shape == (0, 3)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ess import _core
+from ess.pointcloud import finite_rows
 
 
 def as_cloud(points, name: str = "points") -> np.ndarray:
@@ -78,7 +79,7 @@ def align_objects(source, offsets, origins, target, *, crop_margin_m: float = 0.
     """
     source = as_cloud(source, "source")
     target = as_cloud(target, "target")
-    finite = np.isfinite(target).all(axis=1)
+    finite = finite_rows(target)
     if not finite.all():
         target = np.ascontiguousarray(target[finite])
     offsets = np.asarray(offsets)

@@ -21,6 +21,7 @@ import numpy as np
 from ess.errors import InputError
 from ess.keys import centre, coord_to_key
 from ess.maps import DenseGrid, OccupancyMap, as_points
+from ess.pointcloud import finite_rows
 from ess.world.truth import FREE, INTERIOR, OCCUPIED, Truth
 
 FREE_WEIGHT = 0.01  # Eq. 3.7: free space is only assumed, and there is far more of it
@@ -135,7 +136,7 @@ def compare_points(points, truth: Truth, resolution: float | None = None) -> Com
     if resolution is not None:
         _check_resolution(float(resolution), truth, "point cloud")
     pts = as_points(points)
-    pts = pts[np.isfinite(pts).all(axis=1)]
+    pts = pts[finite_rows(pts)]
     idx = coord_to_key(pts, truth.resolution) - truth.min_key
     shape = np.array(truth.labels.shape)
     idx = idx[np.all((idx >= 0) & (idx < shape), axis=1)]

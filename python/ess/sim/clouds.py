@@ -26,7 +26,7 @@ import numpy as np
 
 from ess.errors import InputError
 from ess.fileio import Transactional
-from ess.pointcloud import first_per_voxel
+from ess.pointcloud import finite_rows, first_per_voxel
 from ess.sim import laz
 from ess.sim.laz_append import LazAppendFile
 from ess.world.reference import PLY_DTYPE, PLY_SCAN_DTYPE, read_scans_ply
@@ -172,7 +172,7 @@ class CloudWriter(Transactional):
         if self.voxel > 0:  # first point per voxel, kept in the order they were measured
             keep = first_per_voxel(pts, self.voxel)
         else:
-            finite = np.isfinite(pts).all(axis=1)
+            finite = finite_rows(pts)
             keep = None if finite.all() else np.flatnonzero(finite)
         n = len(pts) if keep is None else len(keep)
         for at in range(0, n, _ROWS):  # a chunk at a time: a whole TLS scan's rows and its

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from ess import _core
 from ess.config import ScannerConfig
 from ess.sim.clouds import NO_OBJECT
 
@@ -79,8 +80,8 @@ CONTINUE_TIMES = 3  # a ray may pass this many voxels that the surface only clip
 
 def surface_hits(world: GroundTruth, origin: np.ndarray, directions: np.ndarray, max_range: float,
                  threads: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rays cast in the truth to the surface: (hit mask, range of each hit ray, centre of the
-    voxel it ended in), for the rays that hit.
+    """Rays cast in the truth to the surface: (rows of the rays that hit, ascending; the range
+    of each; the centre of the voxel it ended in).
 
     Without a reference cloud a ray ends where it enters its first occupied voxel. With one,
     it ends on the voxel's surfel plane (ess.sim.surfels); when that plane lies beyond the
@@ -89,14 +90,12 @@ def surface_hits(world: GroundTruth, origin: np.ndarray, directions: np.ndarray,
     """
     o = np.asarray(origin, np.float64)
     if world.has_reference:
-        hit, ranges, end = world.surfel_field.cast_rays(o, directions, max_range,
-                                                        CONTINUE_TIMES, threads)
-        return hit, ranges[hit], end[hit]
+        return world.surfel_field.cast_hits(o, directions, max_range, CONTINUE_TIMES, threads)
     hit, end = world.dense.cast_rays(o, directions, max_range, ignore_unknown=True,
                                      threads=threads)
-    hit = np.asarray(hit, bool)
-    end = np.asarray(end)[hit]
-    return hit, chord_ranges(o, directions[hit], end, world.resolution)[0], end
+    rays = np.flatnonzero(hit)
+    end = np.asarray(end)[rays]
+    return rays, chord_ranges(o, directions[rays], end, world.resolution)[0], end
 
 
 def noisy_ranges(ranges: np.ndarray, config: ScannerConfig,
@@ -116,14 +115,19 @@ def measure(origin: np.ndarray, directions: np.ndarray, ranges: np.ndarray,
 
 
 def _rotate(v: np.ndarray, yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1], v[:, 2]], axis=1)
+    """(N,3) rows turned by yaw about z (in C++: numpy's arithmetic, 4x faster)."""
+    return _core._rotate_yaw(np.ascontiguousarray(v, np.float64), float(np.cos(yaw)),
+                             float(np.sin(yaw)))
 
 
 def reframe(points: np.ndarray, origin: np.ndarray, yaw: float, new_origin: np.ndarray,
             new_yaw: float) -> np.ndarray:
-    """Points seen from (origin, yaw) placed as if seen from (new_origin, new_yaw)."""
-    return _rotate(_rotate(points - origin, -yaw), new_yaw) + new_origin
+    """Points seen from (origin, yaw) placed as if seen from (new_origin, new_yaw): turned
+    back by yaw about the origin, then by new_yaw, in one C++ pass."""
+    return _core._reframe(np.ascontiguousarray(points, np.float64),
+                          np.asarray(origin, np.float64), float(np.cos(-yaw)),
+                          float(np.sin(-yaw)), float(np.cos(new_yaw)), float(np.sin(new_yaw)),
+                          np.asarray(new_origin, np.float64))
 
 
 def cylinder_ranges(origin: np.ndarray, directions: np.ndarray,
@@ -201,10 +205,10 @@ class LidarModel:
         voxel its ray ended in (as the TLS model labels its points; NO_OBJECT without a
         reference cloud or when labels is False, and on an occluder)."""
         origin = self.origin(world, pose)
-        dirs = np.ascontiguousarray(_rotate(self.directions, pose[2]))
-        hit, ranges, end = surface_hits(world, origin, dirs, self.config.max_range_m,
-                                        self.threads)
-        points, kept = measure(origin, dirs[hit], ranges, self.config, rng)
+        dirs = _rotate(self.directions, pose[2])
+        rays, ranges, end = surface_hits(world, origin, dirs, self.config.max_range_m,
+                                         self.threads)
+        points, kept = measure(origin, dirs[rays], ranges, self.config, rng)
         ids = np.full(len(points), NO_OBJECT, np.int32)
         if labels and world.has_reference and len(points):
             vox = world.voxel_index(end[kept])
@@ -212,7 +216,7 @@ class LidarModel:
         if occluders is not None:
             self.last_occluded = np.zeros((0, 3))
         if occluders is not None and len(occluders):
-            points, ids = self._occlude(origin, dirs, hit, ranges, kept, points, ids,
+            points, ids = self._occlude(origin, dirs, rays, ranges, kept, points, ids,
                                         occluders, occluder_rng)
         if reported_pose is not None:
             believed = self.origin(world, reported_pose)
@@ -220,16 +224,16 @@ class LidarModel:
             origin = believed
         return LidarScan(points, origin), ids
 
-    def _occlude(self, origin, dirs, hit, ranges, kept, points, ids, occluders, rng):
+    def _occlude(self, origin, dirs, rays, ranges, kept, points, ids, occluders, rng):
         """The points of a scan with the occluders in it: a ray whose occluder is nearer than
         the surface it hit (or that hit nothing) ends on the occluder instead."""
         occ = cylinder_ranges(origin, dirs, occluders)
         surface = np.full(len(dirs), np.inf)
-        surface[hit] = ranges
+        surface[rays] = ranges
         nearer = (occ < surface) & (occ <= self.config.max_range_m)
         if not nearer.any():
             return points, ids
-        ray_of_point = np.flatnonzero(hit)[kept]
+        ray_of_point = rays[kept]
         keep = ~nearer[ray_of_point]
         extra, _ = measure(origin, dirs[nearer], occ[nearer], self.config, rng)
         self.last_occluded = extra

@@ -33,7 +33,7 @@ from ess.control.interfaces import Cloud, Joy, NavProgress, NavStatus
 from ess.control.teleop import Teleop
 from ess.keys import coord_to_key, pack_keys, pack_point_keys
 from ess.planning.grid2d import FREE, OCCUPIED
-from ess.pointcloud import downsample
+from ess.pointcloud import downsample, finite_rows
 from ess.sim.clouds import CloudWriter
 from ess.sim.faults import Faults
 from ess.sim.ground_truth import GroundTruth
@@ -197,7 +197,7 @@ class SimRobot:
         thinned = downsample(points, self.truth.resolution)
         if self.lidar_cloud is not None:
             self.lidar_cloud.append(thinned)
-        bad = points[~np.isfinite(points).all(axis=1)]
+        bad = points[~finite_rows(points)]
         if bad_cloud:
             n = math.ceil(self.config.faults.bad_points.fraction * len(thinned))
             bad = np.vstack([bad, self.faults.bad_points(n)])

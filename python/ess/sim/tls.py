@@ -158,9 +158,9 @@ class TlsModel:
         pts, ids = [], []
         for a in range(0, len(self._el), rows):  # a chunk of elevation rows at a time
             dirs = directions(self._az, self._el[a:a + rows])
-            hit, ranges, end = surface_hits(world, o, dirs, self.config.max_range_m,
-                                            self.threads)
-            p, kept = measure(o, dirs[hit], ranges, self.config, rng)
+            rays, ranges, end = surface_hits(world, o, dirs, self.config.max_range_m,
+                                             self.threads)
+            p, kept = measure(o, dirs[rays], ranges, self.config, rng)
             pts.append(p)
             if has_ids:
                 vox = world.voxel_index(end[kept])

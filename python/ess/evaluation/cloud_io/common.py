@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ess.errors import InputError
+from ess.pointcloud import finite_rows
 
 log = logging.getLogger(__name__)
 
@@ -93,7 +94,7 @@ class Gather:
             block[:, axis] = xyz[axis]
         if transform is not None:
             transform(block)
-        ok = None if finite else np.isfinite(block).all(axis=1)
+        ok = None if finite else finite_rows(block)
         kept = m if ok is None else int(ok.sum())
         if kept < m:  # rare: compact the block instead of masking every chunk
             self.nonfinite += m - kept

@@ -37,7 +37,7 @@ from ess.planning.nbs.core import approximate_static, approximate_static_batch
 from ess.planning.nbs.decision import Decision, NbsPlanner
 from ess.planning.nbs.operator_filter import operator_mask
 from ess.planning.nbs.parts import PartSchedule
-from ess.pointcloud import downsample
+from ess.pointcloud import downsample, finite_rows
 
 
 @dataclass
@@ -100,7 +100,7 @@ class NbsPhase:
             raise ValueError(f"sensor_pose must be 4 finite numbers (x, y, z, yaw), got {pose}")
         points = np.asarray(points, np.float64).reshape(-1, 3)
         self.last_pose = pose
-        finite = np.isfinite(points).all(axis=1)
+        finite = finite_rows(points)
         dropped = int((~finite).sum())
         points = points[finite]
         kept = len(points)
