@@ -13,4 +13,4 @@ target_compile_options(ess_core PRIVATE -Wall -Wextra -Wno-unused-parameter)
 # The reverse TLS selection and the LiDAR's turns must compute numpy's values bit for bit: no
 # fused multiply-add.
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/tls_select.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/src/yaw_frames.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/lidar_geometry.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

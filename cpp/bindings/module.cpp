@@ -15,7 +15,7 @@ void define_registration(py::module_& m);
 void define_downsample(py::module_& m);
 void define_tls_select(py::module_& m);
 void define_point_keys(py::module_& m);
-void define_yaw_frames(py::module_& m);
+void define_lidar_geometry(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "ESS C++ core (OctoMap, PCL, Eigen)";
@@ -34,5 +34,5 @@ PYBIND11_MODULE(_core, m) {
   define_downsample(m);
   define_tls_select(m);
   define_point_keys(m);
-  define_yaw_frames(m);
+  define_lidar_geometry(m);
 }

@@ -66,7 +66,10 @@ void define_occupancy_map(py::module_& m) {
           },
           py::arg("points"), py::arg("origin"), py::arg("max_range") = -1.0, py::arg("threads") = 0,
           py::arg("erase") = false, py::call_guard<py::gil_scoped_release>())
-      .def("update_inner", &OccupancyMap::updateInner, py::call_guard<py::gil_scoped_release>())
+      .def("update_inner", &OccupancyMap::updateInner, py::arg("threads") = 0,
+           py::call_guard<py::gil_scoped_release>(),
+           "Brings the inner nodes up to date (each the largest log-odds of its children), as\n"
+           "OctoMap's updateInnerOccupancy, over `threads` (0: all).")
       .def("set_occupied", &OccupancyMap::setOccupied, py::arg("points"),
            py::call_guard<py::gil_scoped_release>())
       .def("set_free", &OccupancyMap::setFree, py::arg("points"),

@@ -252,7 +252,7 @@ ApproxStats approximateStatic(OccupancyMap& static_map, const DenseGrid& dynamic
   // seen them free -- LiDAR noise or a person -- and the static model sheds them here.
   const int root_base[3] = {0, 0, 0};
   stats.newly_free = writeFree(tree, tree.getRoot(), nullptr, 0, root_base, 16, mask, free);
-  tree.updateInnerOccupancy();
+  updateInnerOccupancy(tree, nthreads);
   if (static_grid != nullptr)
     updateSnapshot(*static_grid, static_map, visible, dynamic_occupied, m);
   return stats;
@@ -303,7 +303,7 @@ size_t eraseAlongRays(OccupancyMap& dynamic_map, const Eigen::Vector3d& origin,
   const std::vector<uint64_t> erased = mergeDistinct(parts);
   const float free = tree.getClampingThresMinLog();
   for (const uint64_t p : erased) tree.setNodeValue(unpackKey(p), free, true);
-  if (!erased.empty()) tree.updateInnerOccupancy();
+  if (!erased.empty()) updateInnerOccupancy(tree, nthreads);
   return erased.size();
 }
 

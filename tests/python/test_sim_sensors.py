@@ -349,3 +349,30 @@ def test_lidar_turns_are_numpys_arithmetic_bit_for_bit():
     back = reframe(got, n, 0.71, o, 0.7)
     np.testing.assert_allclose(back, v, atol=1e-12)
     assert reframe(np.zeros((0, 3)), o, 0.7, n, 0.71).shape == (0, 3)
+
+
+def test_lidar_points_are_numpys_arithmetic_bit_for_bit():
+    """measure's C++ points (ess._core._ray_points): numpy's o + d·r over the ranges in the
+    window, with and without the row indirection; NaN and out-of-window ranges are dropped."""
+    from ess.config import load_config
+    from ess.sim.lidar import measure
+
+    cfg = load_config().lidar
+    rng = np.random.default_rng(9)
+    d = rng.normal(size=(3000, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    o = np.array([12.3, -4.5, 0.6])
+    rows = np.sort(rng.choice(3000, 1200, replace=False))
+    r = rng.uniform(0.0, 1.2 * cfg.max_range_m, len(rows))
+    r[::97] = np.nan
+    keep = (r >= cfg.min_range_m) & (r <= cfg.max_range_m)
+    got, mask = measure(o, d, r, cfg, None, rows=rows)
+    assert np.array_equal(mask, keep) and 0 < keep.sum() < len(r)
+    assert np.array_equal(got, o + d[rows][keep] * r[keep, None])
+    same, _ = measure(o, d[rows], r, cfg, None)
+    assert np.array_equal(same, got)
+    noisy_a, _ = measure(o, d, r, cfg, np.random.default_rng(1), rows=rows)
+    noisy_b, _ = measure(o, d[rows], r, cfg, np.random.default_rng(1))
+    assert np.array_equal(noisy_a, noisy_b) and not np.array_equal(noisy_a, got)
+    with pytest.raises(IndexError):
+        measure(o, d, r, cfg, None, rows=rows + 5000)

@@ -7,6 +7,7 @@
 #include <utility>
 #include <vector>
 
+#include "ess/inner_occupancy.hpp"
 #include "ess/saturated_free.hpp"
 #include "ess/types.hpp"
 
@@ -62,7 +63,7 @@ class OccupancyMap {
   InsertStats insertPointCloudParallel(const PointsRef& points, const Eigen::Vector3d& origin,
                                        double max_range = -1.0, int threads = 0,
                                        bool erase = false);
-  void updateInner() { tree_->updateInnerOccupancy(); }
+  void updateInner(int threads = 0) { updateInnerOccupancy(*tree_, threads); }
 
   // Sets the voxels containing the points to a definite state (clamped log-odds).
   void setOccupied(const PointsRef& points);

@@ -105,13 +105,15 @@ def noisy_ranges(ranges: np.ndarray, config: ScannerConfig,
 
 
 def measure(origin: np.ndarray, directions: np.ndarray, ranges: np.ndarray,
-            config: ScannerConfig,
-            rng: np.random.Generator | None) -> tuple[np.ndarray, np.ndarray]:
-    """Noisy points along the rays and the mask of rays whose measured range is in the window."""
+            config: ScannerConfig, rng: np.random.Generator | None,
+            rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Noisy points along the rays and the mask of rays whose measured range is in the window.
+    rows: ray i runs along directions[rows[i]] (the hit rays of a scan, without their copy)."""
     if rng is not None:
         ranges = noisy_ranges(ranges, config, rng)
-    keep = (ranges >= config.min_range_m) & (ranges <= config.max_range_m)
-    return origin + directions[keep] * ranges[keep, None], keep
+    return _core._ray_points(np.asarray(origin, np.float64),
+                             np.ascontiguousarray(directions, np.float64), rows, ranges,
+                             config.min_range_m, config.max_range_m)
 
 
 def _rotate(v: np.ndarray, yaw: float) -> np.ndarray:
@@ -208,7 +210,7 @@ class LidarModel:
         dirs = _rotate(self.directions, pose[2])
         rays, ranges, end = surface_hits(world, origin, dirs, self.config.max_range_m,
                                          self.threads)
-        points, kept = measure(origin, dirs[rays], ranges, self.config, rng)
+        points, kept = measure(origin, dirs, ranges, self.config, rng, rows=rays)
         ids = np.full(len(points), NO_OBJECT, np.int32)
         if labels and world.has_reference and len(points):
             vox = world.voxel_index(end[kept])

@@ -160,7 +160,7 @@ class TlsModel:
             dirs = directions(self._az, self._el[a:a + rows])
             rays, ranges, end = surface_hits(world, o, dirs, self.config.max_range_m,
                                              self.threads)
-            p, kept = measure(o, dirs[rays], ranges, self.config, rng)
+            p, kept = measure(o, dirs, ranges, self.config, rng, rows=rays)
             pts.append(p)
             if has_ids:
                 vox = world.voxel_index(end[kept])

@@ -1,4 +1,4 @@
-#include "ess/yaw_frames.hpp"
+#include "ess/lidar_geometry.hpp"
 
 namespace ess {
 
@@ -22,6 +22,26 @@ Points reframe(const PointsRef& p, const Eigen::Vector3d& from, double c1, doubl
     out(i, 0) = (c2 * x1 - s2 * y1) + to.x();
     out(i, 1) = (s2 * x1 + c2 * y1) + to.y();
     out(i, 2) = z + to.z();
+  }
+  return out;
+}
+
+Points rayPoints(const Eigen::Vector3d& origin, const PointsRef& directions, const int64_t* rows,
+                 const double* ranges, size_t n, double min_range, double max_range,
+                 std::vector<uint8_t>& keep) {
+  keep.resize(n);
+  size_t kept = 0;
+  for (size_t i = 0; i < n; ++i) {
+    keep[i] = ranges[i] >= min_range && ranges[i] <= max_range;
+    kept += keep[i];
+  }
+  Points out(Eigen::Index(kept), 3);
+  Eigen::Index j = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (!keep[i]) continue;
+    const Eigen::Index row = rows ? Eigen::Index(rows[i]) : Eigen::Index(i);
+    for (int a = 0; a < 3; ++a) out(j, a) = origin[a] + directions(row, a) * ranges[i];
+    ++j;
   }
   return out;
 }
