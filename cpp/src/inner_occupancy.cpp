@@ -7,8 +7,10 @@
 namespace ess {
 namespace {
 
+using Node = octomap::OcTreeNode;
+
 // OccupancyOcTreeBase::updateInnerOccupancyRecurs, node for node.
-void updateBelow(octomap::OcTree& tree, octomap::OcTreeNode* node, unsigned depth) {
+void updateBelow(octomap::OcTree& tree, Node* node, unsigned depth) {
   if (!tree.nodeHasChildren(node)) return;
   if (depth < tree.getTreeDepth())
     for (unsigned i = 0; i < 8; ++i)
@@ -16,40 +18,37 @@ void updateBelow(octomap::OcTree& tree, octomap::OcTreeNode* node, unsigned dept
   node->updateOccupancyChildren();
 }
 
-// The inner nodes at kSplitDepth (the roots of the threads' subtrees).
-void splitNodes(octomap::OcTree& tree, octomap::OcTreeNode* node, unsigned depth,
-                std::vector<octomap::OcTreeNode*>& out) {
-  if (!tree.nodeHasChildren(node)) return;
-  if (depth == kSplitDepth) {
-    out.push_back(node);
-    return;
-  }
+// The nodes above `split`, once their subtrees are done.
+void updateAbove(octomap::OcTree& tree, Node* node, unsigned depth, unsigned split) {
+  if (depth == split || !tree.nodeHasChildren(node)) return;
   for (unsigned i = 0; i < 8; ++i)
-    if (tree.nodeChildExists(node, i)) splitNodes(tree, tree.getNodeChild(node, i), depth + 1, out);
-}
-
-// The nodes above kSplitDepth, once their subtrees are done.
-void updateAbove(octomap::OcTree& tree, octomap::OcTreeNode* node, unsigned depth) {
-  if (depth == kSplitDepth || !tree.nodeHasChildren(node)) return;
-  for (unsigned i = 0; i < 8; ++i)
-    if (tree.nodeChildExists(node, i)) updateAbove(tree, tree.getNodeChild(node, i), depth + 1);
+    if (tree.nodeChildExists(node, i))
+      updateAbove(tree, tree.getNodeChild(node, i), depth + 1, split);
   node->updateOccupancyChildren();
 }
 
 }  // namespace
 
 void updateInnerOccupancy(octomap::OcTree& tree, int threads) {
-  octomap::OcTreeNode* root = tree.getRoot();
-  if (root == nullptr) return;
-  if (tree.getTreeDepth() <= kSplitDepth) {
-    tree.updateInnerOccupancy();
-    return;
+  Node* root = tree.getRoot();
+  if (root == nullptr || !tree.nodeHasChildren(root)) return;  // OctoMap's does nothing either
+  const int nthreads = threadCount(threads);
+  // Level by level, the inner nodes at `split`, until there are enough of them.
+  std::vector<Node*> level{root}, next;
+  unsigned split = 0;
+  while (split + 2 < tree.getTreeDepth() && level.size() < kSubtreesPerThread * nthreads) {
+    next.clear();
+    for (Node* node : level)
+      for (unsigned i = 0; i < 8; ++i)
+        if (tree.nodeChildExists(node, i) && tree.nodeHasChildren(tree.getNodeChild(node, i)))
+          next.push_back(tree.getNodeChild(node, i));
+    if (next.empty()) break;  // only leaves below: the level above is as deep as it goes
+    level.swap(next);
+    ++split;
   }
-  std::vector<octomap::OcTreeNode*> parts;
-  splitNodes(tree, root, 0, parts);
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threadCount(threads))
-  for (size_t p = 0; p < parts.size(); ++p) updateBelow(tree, parts[p], kSplitDepth);
-  updateAbove(tree, root, 0);
+#pragma omp parallel for schedule(dynamic, 1) num_threads(nthreads)
+  for (size_t p = 0; p < level.size(); ++p) updateBelow(tree, level[p], split);
+  updateAbove(tree, root, 0, split);
 }
 
 }  // namespace ess

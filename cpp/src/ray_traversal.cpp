@@ -75,7 +75,6 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
   // Ray length per voxel along the fastest-moving axis: a jump of (c - 1) voxels.
   const double jump_unit =
       res / std::max(std::max(std::fabs(dir[0]), std::fabs(dir[1])), std::fabs(dir[2]));
-  const std::ptrdiff_t stride[3] = {1, dims_[0], std::ptrdiff_t(dims_[0]) * dims_[1]};
   double t_enter = 0.0;  // ray length where the walk entered the current voxel
 
   while (true) {
@@ -83,7 +82,6 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
       // Walk inside the grid. The grid never touches key 0 or 65535 (see the constructor), so
       // OctoMap's key-overflow test cannot fire here; only the stepped axis can leave the box.
       int r[3] = {k[0] - min_key_[0], k[1] - min_key_[1], k[2] - min_key_[2]};
-      std::ptrdiff_t idx = std::ptrdiff_t(linear(r[0], r[1], r[2]));
       size_t brick = brickIndex(r[0], r[1], r[2]);
       bool left = false;
       while (!left) {
@@ -100,10 +98,7 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
             left |= unsigned(r[j]) >= unsigned(dims_[j]);
           }
           t_enter = t_jump;
-          if (!left) {
-            idx = std::ptrdiff_t(linear(r[0], r[1], r[2]));
-            brick = brickIndex(r[0], r[1], r[2]);
-          }
+          if (!left) brick = brickIndex(r[0], r[1], r[2]);
           continue;  // the landing voxel is clear too
         }
         // One step: OctoMap's minimum search, ties included; D is a constant in each branch.
@@ -111,7 +106,6 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
           k[D] += w.step[D];
           r[D] += w.step[D];
           t_enter = t;
-          idx += w.step[D] * stride[D];
           left = unsigned(r[D]) >= unsigned(dims_[D]);
         });
         if (t_enter > exact_from && exactDistSq() > max_range_sq) return finish(false);
@@ -123,7 +117,7 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
           if (!ignore_unknown && !(brick_known_[brick] & bit)) return finish(false);
           continue;
         }
-        const int8_t state = data_[idx];
+        const int8_t state = data_[linear(r[0], r[1], r[2])];  // a grid without the fields
         if (state == kOccupied) return finish(true);
         if (state == kUnknown && !ignore_unknown) return finish(false);
       }

@@ -55,7 +55,7 @@ TEST(InnerOccupancy, SmallAndEmptyTrees) {
   octomap_way.tree().updateInnerOccupancy();
   ess::updateInnerOccupancy(ours.tree(), 4);
   EXPECT_EQ(ours.toBytes(), octomap_way.toBytes());
-  // A coarse tree (depth 16 always in OctoMap): the root's own value follows its children.
+  // The nodes above the split depth are updated too, up to the root.
   const auto* root = ours.tree().getRoot();
   ASSERT_NE(root, nullptr);
   EXPECT_FLOAT_EQ(root->getLogOdds(), root->getMaxChildLogOdds());

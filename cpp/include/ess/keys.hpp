@@ -36,7 +36,12 @@ class KeySpace {
   // OctoMap's unchecked coordToKey, as an int that may lie outside 0..kKeyMax (callers that
   // know the coordinate is finite and near the map test the range themselves).
   int coordToKeyUnchecked(double coord) const {
-    return int(std::floor(factor_ * coord)) + kKeyCenter;
+    // floor by truncation, one less where a negative value is not whole: equal to std::floor
+    // for |units| < 2^31, without the baseline x86-64 build's long emulation of floor (this is
+    // on the path of every jump of DenseGrid::castRay).
+    const double units = factor_ * coord;
+    const int truncated = int(units);
+    return truncated - int(units < double(truncated)) + kKeyCenter;
   }
 
   bool coordToKeyChecked(double coord, octomap::key_type& key) const {
