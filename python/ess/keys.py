@@ -90,3 +90,19 @@ def unpack_keys(packed) -> np.ndarray:
     """(...) packed keys -> (..., 3) int64 keys; the inverse of pack_keys."""
     p = np.asarray(packed, np.int64)
     return np.stack([p >> 32, (p >> 16) & 0xFFFF, p & 0xFFFF], axis=-1)
+
+
+def add_keys(known: np.ndarray, new) -> np.ndarray:
+    """np.union1d(known, new) for `known` sorted and without repeats (a mission's gathered
+    voxels, growing scan by scan): only the new keys are made unique, then both sorted runs
+    are merged in linear time (a stable sort merges runs), where np.union1d would hash all
+    of `known` again -- 0.24 s per TLS scan once a hall's millions of voxels are in."""
+    fresh = np.unique(np.asarray(new, np.int64))
+    merged = np.concatenate([np.asarray(known, np.int64), fresh])
+    merged.sort(kind="stable")
+    if len(merged) < 2:
+        return merged
+    keep = np.empty(len(merged), bool)
+    keep[0] = True
+    np.not_equal(merged[1:], merged[:-1], out=keep[1:])
+    return merged[keep]

@@ -149,3 +149,19 @@ def test_pack_point_keys_is_pack_keys_of_coord_to_key(res):
     assert keys.pack_point_keys(np.zeros((0, 3)), res).shape == (0,)
     with pytest.raises(ValueError, match="shape"):
         keys.pack_point_keys(np.zeros((4, 2)), res)
+
+
+def test_add_keys_is_union1d_of_sorted_known_keys():
+    from ess.keys import add_keys
+
+    rng = np.random.default_rng(5)
+    known = np.zeros(0, np.int64)
+    for _ in range(6):  # a mission's scans: overlapping batches, repeats within a batch
+        new = rng.integers(0, 1 << 40, 3000)
+        new = np.r_[new, new[:500], known[:200]]
+        expected = np.union1d(known, new)
+        known = add_keys(known, new)
+        assert known.dtype == np.int64
+        assert np.array_equal(known, expected)
+    assert np.array_equal(add_keys(np.zeros(0, np.int64), []), np.zeros(0, np.int64))
+    assert np.array_equal(add_keys(np.zeros(0, np.int64), [7, 7]), [7])

@@ -43,7 +43,7 @@ from ess import checkpoint
 from ess.config import Config, save_config
 from ess.evaluation.coverage import append_row, plot_coverage, read_rows
 from ess.journal import Journal, read_journal
-from ess.keys import coord_to_key, pack_keys
+from ess.keys import add_keys, coord_to_key, pack_keys
 from ess.mission_files import write_models, write_trajectory
 from ess.planning.nbs import NbsPhase
 from ess.pointcloud import downsample
@@ -162,7 +162,7 @@ class PointMission:
         points, ids = self.tls_model.scan(truth, (x, y, z), rng=None)
         self.tls_cloud.append(points, ids, scan=self.scans)
         if len(points):
-            self.tls_keys = np.union1d(self.tls_keys, pack_keys(coord_to_key(points, res)))
+            self.tls_keys = add_keys(self.tls_keys, pack_keys(coord_to_key(points, res)))
         self.scans += 1
         self.journal.write("scan", index=self.scans, phase=phase, x=x, y=y, z=z, gain=gain,
                            t=self.t, clouds=self.phase.clouds, x_true=x, y_true=y,

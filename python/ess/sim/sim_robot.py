@@ -31,7 +31,7 @@ import numpy as np
 from ess.config import Config
 from ess.control.interfaces import Cloud, Joy, NavProgress, NavStatus
 from ess.control.teleop import Teleop
-from ess.keys import coord_to_key, pack_keys, pack_point_keys
+from ess.keys import add_keys, coord_to_key, pack_keys, pack_point_keys
 from ess.planning.grid2d import FREE, OCCUPIED
 from ess.pointcloud import downsample, finite_rows
 from ess.sim.clouds import CloudWriter
@@ -182,7 +182,7 @@ class SimRobot:
             seen = self.lidar_model.last_occluded
             self.occluder_points += len(seen)
             keys = pack_keys(coord_to_key(seen, self.truth.resolution))
-            self.occluder_keys = np.union1d(self.occluder_keys, keys)
+            self.occluder_keys = add_keys(self.occluder_keys, keys)
         if dz:  # a localisation error in z lifts (or lowers) the registered cloud
             points = points + [0.0, 0.0, dz]
             origin = origin + [0.0, 0.0, dz]
@@ -324,9 +324,8 @@ class SimRobot:
             self.tls_cloud.append(points, ids, scan=self.tls_scans)
         self.tls_scans += 1
         if len(points):  # the gathered TLS data, as the voxels its points fall in
-            # unique first: the union then sorts two short lists, not 10^7 keys again
-            keys = np.unique(pack_point_keys(points, self.truth.resolution))
-            self.tls_keys = np.union1d(self.tls_keys, keys)
+            self.tls_keys = add_keys(self.tls_keys,
+                                     pack_point_keys(points, self.truth.resolution))
         self._scan_end = self.body.t + self.config.tls.scan_duration_s
         return {"x_true": x, "y_true": y, "points": len(points)}
 
