@@ -28,8 +28,8 @@ void define_lidar_geometry(py::module_& m) {
         "pass, numpy's arithmetic bit for bit.");
   m.def(
       "_ray_points",
-      [](const Eigen::Vector3d& origin, const ess::PointsRef& directions,
-         std::optional<Rows> rows, const Ranges& ranges, double min_range, double max_range) {
+      [](const Eigen::Vector3d& origin, const ess::PointsRef& directions, std::optional<Rows> rows,
+         const Ranges& ranges, double min_range, double max_range) {
         const size_t n = size_t(ranges.size());
         const int64_t* r = nullptr;
         if (rows) {
@@ -46,8 +46,8 @@ void define_lidar_geometry(py::module_& m) {
         ess::Points points;
         {
           py::gil_scoped_release release;
-          points = ess::rayPoints(origin, directions, r, ranges.data(), n, min_range, max_range,
-                                  keep);
+          points =
+              ess::rayPoints(origin, directions, r, ranges.data(), n, min_range, max_range, keep);
         }
         const py::ssize_t count = py::ssize_t(n);
         py::array_t<bool> mask(count);
