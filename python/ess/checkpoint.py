@@ -38,7 +38,7 @@ from ess.sim.clouds import CloudWriter
 CHECKPOINT = "checkpoint.pkl"
 FORMAT = 3  # 3: a LAZ cloud grows as LAZ, its state is head and tail bytes; 2: the mission
 #   pickle zlib-compressed as a whole
-# Objects that are never shared, a journal or a cloud file: pickled as they are.
+# Types whose objects are never a shared object, a journal or a cloud file: pickled as they are.
 _PLAIN = frozenset({float, int, bool, str, bytes, tuple, list, dict, type(None)})
 _writers: dict[str, threading.Thread] = {}  # folder -> the thread writing its checkpoint
 _failures: dict[str, BaseException] = {}  # folder -> what its last writer raised

@@ -2,8 +2,9 @@
 // The simulated LiDAR's point arithmetic (ess.sim.lidar): its rays turned to the robot's
 // heading, the points along the rays, and a cloud moved from the pose it was measured at to
 // the pose the robot believes it has. The arithmetic is that of the numpy code these
-// replace, term for term and in its order (this file is built without fused multiply-add),
-// so a mission's clouds stay the same bit for bit; numpy took ~20 ms a cloud for it.
+// replace, term for term and in its order (lidar_geometry.cpp is built without fused
+// multiply-add), so a mission's clouds stay the same bit for bit; numpy took ~20 ms a cloud
+// for it.
 #include <cstdint>
 #include <vector>
 
