@@ -11,6 +11,11 @@
 namespace ess {
 namespace {
 
+// The least clearance a jump is taken from. A jump restarts the walk (a floor and a division
+// per axis, about 70 cycles on its critical path); from clearance c it skips c - 1 voxels
+// along the ray's main axis, 1 to 3 steps each: below 4 stepping is as fast.
+constexpr int kMinJumpClearance = 4;
+
 // True when, in dimension d, the key is outside the grid and moving further away: the ray can
 // never come back into the grid (it moves monotonically along every axis).
 bool leavingForGood(const DenseGrid& g, const octomap::OcTreeKey& key, const int step[3]) {
@@ -87,7 +92,7 @@ bool DenseGrid::castRay(const octomap::point3d& origin, const octomap::point3d& 
       while (!left) {
         const int c = clear ? clear[brick] : 0;
         const double t_jump = t_enter + (c - 1 - 1e-6) * jump_unit;
-        if (c >= 2 && t_jump < exact_from) {
+        if (c >= kMinJumpClearance && t_jump < exact_from) {
           // Every voxel within (c - 1) of this brick is clear: restart the walk further on, at
           // the ray's point there, in the voxel that holds it.
           for (int j = 0; j < 3; ++j) {
