@@ -17,24 +17,6 @@ void define_surface_rays(py::module_& m) {
            py::arg("grid"), py::arg("centres"), py::arg("centroids"), py::arg("normals"),
            py::keep_alive<1, 2>())  // the field reads the grid
       .def(
-          "cast_rays",
-          [](const ess::SurfelField& f, const Eigen::Vector3d& origin,
-             const ess::PointsRef& directions, double max_range, int max_continue, int threads) {
-            const py::ssize_t n = directions.rows();
-            py::array_t<bool> hit(n);
-            py::array_t<double> range(n);
-            py::array_t<double> end({n, py::ssize_t(3)});
-            {
-              py::gil_scoped_release release;
-              f.castRays(origin, directions, max_range, max_continue, threads,
-                         reinterpret_cast<uint8_t*>(hit.mutable_data()), range.mutable_data(),
-                         end.mutable_data());
-            }
-            return py::make_tuple(hit, range, end);
-          },
-          py::arg("origin"), py::arg("directions"), py::arg("max_range") = -1.0,
-          py::arg("max_continue") = 3, py::arg("threads") = 0)
-      .def(
           "cast_hits",
           [](const ess::SurfelField& f, const Eigen::Vector3d& origin,
              const ess::PointsRef& directions, double max_range, int max_continue, int threads) {
@@ -61,6 +43,7 @@ void define_surface_rays(py::module_& m) {
           },
           py::arg("origin"), py::arg("directions"), py::arg("max_range") = -1.0,
           py::arg("max_continue") = 3, py::arg("threads") = 0,
-          "cast_rays for the rays that hit only: (M,) int64 ray rows, ascending, their ranges\n"
-          "and (M, 3) end-voxel centres (a LiDAR scan's misses need no copies).");
+          "The rays from origin along the directions that end on the surface (SurfelField::\n"
+          "castRays): (M,) int64 rows of those rays, ascending, their ranges and (M, 3) centres\n"
+          "of the voxels they ended in; a LiDAR scan's misses are not copied out.");
 }
