@@ -32,6 +32,22 @@ void define_dense_grid(py::module_& m) {
                   "clearance fields (states only, castRay voxel by voxel), half the time.")
       .def("update", &DenseGrid::update, py::arg("map"), py::arg("clearance") = true,
            py::call_guard<py::gil_scoped_release>())
+      .def(
+          "apply_changes",
+          [](DenseGrid& g, const py::array_t<uint64_t, py::array::c_style>& changes) {
+            if (changes.ndim() != 1) throw std::invalid_argument("changes must be 1-D");
+            const std::vector<uint64_t> c(changes.data(), changes.data() + changes.size());
+            py::gil_scoped_release release;
+            g.applyChanges(c);
+          },
+          py::arg("changes"),
+          "The state changes of one insert_point_cloud_parallel(changes=True) of the map this\n"
+          "grid is a from_map snapshot of: it then equals a from_map of the map after it, box\n"
+          "included. Clearance fields are stale afterwards (refresh_clearance).")
+      .def("refresh_clearance", &DenseGrid::refreshClearance,
+           py::call_guard<py::gil_scoped_release>(),
+           "Computes the clearance fields again (castRay's jumps), as from_map makes them.")
+      .def_property_readonly("has_clearance", &DenseGrid::hasClearance)
       .def_property_readonly("resolution", &DenseGrid::resolution)
       .def_property_readonly("min_key", [](const DenseGrid& g) { return keyArray(g.minKey()); })
       .def_property_readonly("dims", &DenseGrid::dims)

@@ -59,13 +59,22 @@ void define_occupancy_map(py::module_& m) {
       .def(
           "insert_point_cloud_parallel",
           [](OccupancyMap& m, const ess::PointsRef& points, const Eigen::Vector3d& origin,
-             double max_range, int threads, bool erase) {
-            const ess::InsertStats s =
-                m.insertPointCloudParallel(points, origin, max_range, threads, erase);
-            return std::make_pair(s.dropped, s.erased);
+             double max_range, int threads, bool erase, bool changes) {
+            std::vector<uint64_t> changed;
+            ess::InsertStats s;
+            {
+              py::gil_scoped_release release;
+              s = m.insertPointCloudParallel(points, origin, max_range, threads, erase,
+                                             changes ? &changed : nullptr);
+            }
+            py::array_t<uint64_t> out(py::ssize_t(changed.size()));
+            std::copy(changed.begin(), changed.end(), out.mutable_data());
+            return py::make_tuple(s.dropped, s.erased, out);
           },
           py::arg("points"), py::arg("origin"), py::arg("max_range") = -1.0, py::arg("threads") = 0,
-          py::arg("erase") = false, py::call_guard<py::gil_scoped_release>())
+          py::arg("erase") = false, py::arg("changes") = false,
+          "(dropped, erased, changes): changes (when asked for, else empty) are the voxels\n"
+          "whose state changed, for DenseGrid.apply_changes.")
       .def("update_inner", &OccupancyMap::updateInner, py::arg("threads") = 0,
            py::call_guard<py::gil_scoped_release>(),
            "Brings the inner nodes up to date (each the largest log-odds of its children), as\n"

@@ -309,7 +309,8 @@ std::vector<BitSink> scratchSinks(InsertScratch& scratch, const KeyBox& box, int
 
 InsertStats OccupancyMap::insertPointCloudParallel(const PointsRef& points,
                                                    const Eigen::Vector3d& origin, double max_range,
-                                                   int threads, bool erase) {
+                                                   int threads, bool erase,
+                                                   std::vector<uint64_t>* changes) {
   octomap::OcTree& tree = *tree_;
   const octomap::point3d o(float(origin.x()), float(origin.y()), float(origin.z()));
   const int n = threadCount(threads);
@@ -356,8 +357,9 @@ InsertStats OccupancyMap::insertPointCloudParallel(const PointsRef& points,
                         std::back_inserter(free[0]));
   }
   std::vector<uint64_t> at_min, unused;
-  stats.erased = applyUpdates(tree, free, done, false, erase, n, at_min);
-  applyUpdates(tree, occupied, done, true, false, n, unused);
+  if (changes != nullptr) changes->clear();
+  stats.erased = applyUpdates(tree, free, done, false, erase, n, at_min, changes);
+  applyUpdates(tree, occupied, done, true, false, n, unused, changes);
   for (const uint64_t p : at_min) saturated_.set(unpackKey(p));
   for (const auto& part : occupied)
     for (const uint64_t p : part) saturated_.reset(unpackKey(p));  // hits raise them

@@ -6,6 +6,8 @@
 #include <stdexcept>
 
 #include "ess/clearance.hpp"
+#include "ess/keys.hpp"
+#include "ess/leaf_updates.hpp"
 #include "ess/occupancy_map.hpp"
 #include "ess/octree_walk.hpp"
 #include "ess/parallel.hpp"
@@ -92,6 +94,37 @@ void DenseGrid::growTo(const OccupancyMap& map) {
   octomap::OcTreeKey min_key;
   std::array<int, 3> dims;
   mapBox(map.tree(), padding_, min_key, dims);
+  resizeTo(min_key, dims);
+}
+
+void DenseGrid::applyChanges(const std::vector<uint64_t>& changes) {
+  if (changes.empty()) return;
+  // The box fromMap would now give: the leaves' box grows only by new voxels, which are all
+  // changes (unknown before), and growing by the padding commutes with the union of boxes.
+  int lo[3], hi[3];
+  for (int d = 0; d < 3; ++d) {
+    lo[d] = dims_[d] > 0 ? int(min_key_[d]) : 65535;
+    hi[d] = dims_[d] > 0 ? int(min_key_[d]) + dims_[d] - 1 : -1;
+  }
+  for (const uint64_t c : changes) {
+    const octomap::OcTreeKey k = unpackKey(c);
+    for (int d = 0; d < 3; ++d) {
+      lo[d] = std::min(lo[d], std::max(1, int(k[d]) - padding_));
+      hi[d] = std::max(hi[d], std::min(65534, int(k[d]) + padding_));
+    }
+  }
+  octomap::OcTreeKey min_key;
+  std::array<int, 3> dims;
+  for (int d = 0; d < 3; ++d) min_key[d] = octomap::key_type(lo[d]), dims[d] = hi[d] - lo[d] + 1;
+  resizeTo(min_key, dims);
+  for (const uint64_t c : changes) {
+    const octomap::OcTreeKey k = unpackKey(c);
+    if (inside(k)) data_[index(k)] = (c & kChangedToOccupied) ? kOccupied : kFree;  // else key
+  }  // 0 or 65535, which no grid holds
+  clearance_valid_ = false;
+}
+
+void DenseGrid::resizeTo(const octomap::OcTreeKey& min_key, const std::array<int, 3>& dims) {
   if (min_key == min_key_ && dims == dims_) return;
   DenseGrid grown(resolution(), min_key, dims);
   grown.padding_ = padding_;

@@ -9,6 +9,7 @@
 
 #include "ess/keys.hpp"
 #include "ess/parallel.hpp"
+#include "ess/types.hpp"
 
 namespace ess {
 namespace {
@@ -120,7 +121,9 @@ class LeafMaker {
         update_(hit ? tree.getProbHitLog() : tree.getProbMissLog()) {}
 
   // leaf: the updated (or erased) leaf, or the pruned node holding k when nothing changed.
+  // before() then holds the voxel's state before the update.
   Outcome update(const OcTreeKey& k, OcTreeNode*& leaf) {
+    before_ = kUnknown;
     if (tree_.getRoot() == nullptr) {  // an empty tree: OctoMap creates the root
       if (owned_depth_ > 0) return Outcome::kBlocked;
       valid_ = 0;
@@ -141,7 +144,8 @@ class LeafMaker {
         }
         if (!created && !tree_.nodeHasChildren(node)) {  // a pruned leaf holding k
           const float v = node->getLogOdds();
-          if (erase_ && tree_.isNodeOccupied(node)) return erase(k, d);
+          before_ = tree_.isNodeOccupied(node) ? kOccupied : kFree;  // its copies' state too
+          if (erase_ && tree_.isNodeOccupied(node)) return erase(k, d, leaf);
           if (hit_ ? v >= tree_.getClampingThresMaxLog() : v <= tree_.getClampingThresMinLog()) {
             valid_ = d + 1;
             leaf = node;
@@ -157,6 +161,8 @@ class LeafMaker {
     }
     valid_ = depth_ + 1;
     leaf = path_[depth_];
+    if (!created && before_ == kUnknown)  // the leaf was there: neither made nor expanded
+      before_ = tree_.isNodeOccupied(leaf) ? kOccupied : kFree;
     if (erase_ && !created && tree_.isNodeOccupied(leaf)) {  // a copy of an expanded node
       leaf->setLogOdds(tree_.getClampingThresMinLog());
       return Outcome::kErased;
@@ -165,16 +171,18 @@ class LeafMaker {
     return Outcome::kUpdated;
   }
   size_t created() const { return created_; }
+  int8_t before() const { return before_; }
 
  private:
   // The pruned occupied node path_[d] expanded down to k's leaf, which is set free.
-  Outcome erase(const OcTreeKey& k, unsigned d) {
+  Outcome erase(const OcTreeKey& k, unsigned d, OcTreeNode*& leaf) {
     for (; d < depth_; ++d) {
       expand(path_[d]);
       path_[d + 1] = tree_.getNodeChild(path_[d], octomap::computeChildIdx(k, int(depth_ - 1 - d)));
     }
     valid_ = depth_ + 1;
-    path_[depth_]->setLogOdds(tree_.getClampingThresMinLog());
+    leaf = path_[depth_];
+    leaf->setLogOdds(tree_.getClampingThresMinLog());
     return Outcome::kErased;
   }
   void newChild(OcTreeNode* node, unsigned i) {
@@ -200,6 +208,7 @@ class LeafMaker {
   OcTreeKey last_;
   unsigned valid_ = 0;  // path_[0 .. valid_-1] belong to last_
   size_t created_ = 0;
+  int8_t before_ = kUnknown;  // the last update's voxel, before it
 };
 
 // The tile (kTile x kTile columns) of a packed key: the subtree below depth 12 that holds it.
@@ -233,7 +242,8 @@ std::vector<size_t> tileChunks(const KeyParts& parts, int chunks) {
 // Existing leaves in parallel, then new voxels and voxels inside pruned nodes (LeafMaker) in
 // parallel when the keys come tile by tile, tile by tile, and serially what that leaves.
 size_t applyUpdates(octomap::OcTree& tree, const KeyParts& keys, bool tiled, bool hit, bool erase,
-                    int threads, std::vector<uint64_t>& saturated) {
+                    int threads, std::vector<uint64_t>& saturated,
+                    std::vector<uint64_t>* changes) {
   const float update = hit ? tree.getProbHitLog() : tree.getProbMissLog();
   const float clamp_min = tree.getClampingThresMinLog();
   const float clamp_max = tree.getClampingThresMaxLog();
@@ -241,7 +251,13 @@ size_t applyUpdates(octomap::OcTree& tree, const KeyParts& keys, bool tiled, boo
   erase = erase && !hit;
   size_t n = 0;
   for (const auto& part : keys) n += part.size();
-  KeyParts deferred(threads), blocked(threads), reached(threads);
+  KeyParts deferred(threads), blocked(threads), reached(threads), changed(threads);
+  // A voxel's change of state, when the caller wants them.
+  auto note = [&](std::vector<uint64_t>& out, uint64_t key, int8_t before, const OcTreeNode* leaf) {
+    if (changes == nullptr) return;
+    const bool now = tree.isNodeOccupied(leaf);
+    if (before != (now ? kOccupied : kFree)) out.push_back(packChange(key, now));
+  };
   size_t erased = 0;
 #pragma omp parallel num_threads(threads) reduction(+ : erased)
   {
@@ -250,6 +266,7 @@ size_t applyUpdates(octomap::OcTree& tree, const KeyParts& keys, bool tiled, boo
     for (int c = 0; c < threads; ++c) {
       std::vector<uint64_t>& later = deferred[c];
       std::vector<uint64_t>& at_min = reached[c];
+      std::vector<uint64_t>& mine = changed[c];
       forEachKey(keys, n * c / threads, n * (c + 1) / threads, [&](const uint64_t key) {
         OcTreeNode* leaf = finder.find(unpackKey(key));
         if (leaf == nullptr) {
@@ -257,9 +274,11 @@ size_t applyUpdates(octomap::OcTree& tree, const KeyParts& keys, bool tiled, boo
           return;
         }
         const float value = leaf->getLogOdds();
+        const int8_t before = tree.isNodeOccupied(leaf) ? kOccupied : kFree;
         if (erase && value > occupied) {
           leaf->setLogOdds(clamp_min);
           at_min.push_back(key);
+          note(mine, key, before, leaf);
           ++erased;
           return;
         }
@@ -269,15 +288,19 @@ size_t applyUpdates(octomap::OcTree& tree, const KeyParts& keys, bool tiled, boo
           return;
         }
         tree.updateNodeLogOdds(leaf, update);
+        note(mine, key, before, leaf);
         if (!hit && leaf->getLogOdds() <= clamp_min) at_min.push_back(key);
       });
     }
   }
-  // One key through a maker: its erasure or minimum noted; false when it was blocked.
-  auto make = [&](LeafMaker& maker, uint64_t key, std::vector<uint64_t>& at_min, size_t& count) {
+  // One key through a maker: its erasure or minimum (and change) noted; false when it was
+  // blocked.
+  auto make = [&](LeafMaker& maker, uint64_t key, std::vector<uint64_t>& at_min, size_t& count,
+                  std::vector<uint64_t>& mine) {
     OcTreeNode* leaf = nullptr;
     const Outcome outcome = maker.update(unpackKey(key), leaf);
     if (outcome == Outcome::kBlocked) return false;
+    if (outcome != Outcome::kUnchanged) note(mine, key, maker.before(), leaf);
     if (outcome == Outcome::kErased) {
       ++count;
       at_min.push_back(key);
@@ -294,7 +317,7 @@ size_t applyUpdates(octomap::OcTree& tree, const KeyParts& keys, bool tiled, boo
       LeafMaker maker(tree, hit, erase, tree.getTreeDepth() - 4);
       std::vector<uint64_t>& at_min = reached[c];
       forEachKey(deferred, bounds[c], bounds[c + 1], [&](const uint64_t key) {
-        if (!make(maker, key, at_min, erased)) blocked[c].push_back(key);
+        if (!make(maker, key, at_min, erased, changed[c])) blocked[c].push_back(key);
       });
       created += maker.created();
     }
@@ -304,8 +327,10 @@ size_t applyUpdates(octomap::OcTree& tree, const KeyParts& keys, bool tiled, boo
   }
   LeafMaker maker(tree, hit, erase);  // what is left, in order
   for (const auto& part : blocked)
-    for (const uint64_t key : part) make(maker, key, saturated, erased);
+    for (const uint64_t key : part) make(maker, key, saturated, erased, changed[0]);
   for (const auto& part : reached) saturated.insert(saturated.end(), part.begin(), part.end());
+  if (changes != nullptr)
+    for (const auto& part : changed) changes->insert(changes->end(), part.begin(), part.end());
   return erased;
 }
 

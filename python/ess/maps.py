@@ -94,13 +94,21 @@ class OccupancyMap(_RayCasting):
                                             max_range, lazy)
 
     def insert_point_cloud_parallel(self, points, origin, max_range: float = -1.0,
-                                    erase: bool = False) -> tuple[int, int]:
+                                    erase: bool = False,
+                                    follow: DenseGrid | None = None) -> tuple[int, int]:
         """insert_point_cloud(lazy=True) on all threads; the same result, bit for bit.
 
-        erase: the dynamic-object eraser first (as ess.planning.nbs.core.erase_along_rays). Returns
-        (dropped non-finite points, erased voxels)."""
-        return self._raw.insert_point_cloud_parallel(as_points(points), np.asarray(origin, float),
-                                                     max_range, 0, erase)
+        erase: the dynamic-object eraser first (as ess.planning.nbs.core.erase_along_rays).
+        follow: a from_map snapshot of this map as it is before the insertion; the voxels whose
+        state changed are written into it, so that it equals a from_map of the map after it
+        (box included) without reading the tree; its clearance fields are then stale
+        (DenseGrid.refresh_clearance). Returns (dropped non-finite points, erased voxels)."""
+        dropped, erased, changes = self._raw.insert_point_cloud_parallel(
+            as_points(points), np.asarray(origin, float), max_range, 0, erase,
+            follow is not None)
+        if follow is not None:
+            follow._raw.apply_changes(changes)
+        return dropped, erased
 
     def update_inner(self) -> None:
         self._raw.update_inner()
@@ -147,6 +155,15 @@ class DenseGrid(_RayCasting):
 
     def update(self, occupancy_map: OccupancyMap, clearance: bool = True) -> None:
         self._raw.update(occupancy_map._raw, clearance)
+
+    @property
+    def has_clearance(self) -> bool:
+        """Whether the clearance fields are current (castRay jumps across clear space)."""
+        return self._raw.has_clearance
+
+    def refresh_clearance(self) -> None:
+        """Makes the clearance fields again from the states, as from_map does."""
+        self._raw.refresh_clearance()
 
     @property
     def resolution(self) -> float:

@@ -8,6 +8,8 @@
 #include <random>
 #include <tuple>
 
+#include "ess/dense_grid.hpp"
+#include "ess/leaf_updates.hpp"
 #include "ess/nbs.hpp"
 #include "ess/occupancy_map.hpp"
 
@@ -250,4 +252,54 @@ TEST(CloudInsertion, WritesFromOutsideDropTheSaturationMask) {
   EXPECT_GT(parallel.saturatedBlocks(), 0u);
   (void)parallel.tree();  // write access from outside
   EXPECT_EQ(parallel.saturatedBlocks(), 0u);
+}
+
+namespace {
+
+// A snapshot that followed the map's changes equals a fresh one, box and states.
+void expectSameGrid(const ess::DenseGrid& followed, const OccupancyMap& map) {
+  const ess::DenseGrid fresh = ess::DenseGrid::fromMap(map, 1, false);
+  EXPECT_EQ(followed.minKey(), fresh.minKey());
+  ASSERT_EQ(followed.dims(), fresh.dims());
+  EXPECT_TRUE(followed.data() == fresh.data());
+}
+
+}  // namespace
+
+// The changes an insertion reports (new voxels, free <-> occupied, erased) keep a DenseGrid
+// equal to a fresh fromMap, from an empty map on, on new, existing and pruned voxels.
+TEST(CloudInsertion, ChangesKeepASnapshotEqualToAFreshOne) {
+  for (int threads : {1, 2}) {
+    std::mt19937 rng(17);
+    OccupancyMap map(0.1);
+    ess::DenseGrid grid = ess::DenseGrid::fromMap(map);  // empty: no box yet
+    std::vector<uint64_t> changes;
+    Eigen::Vector3d origin(0.33, -0.21, 1.07);
+    size_t changed = 0;
+    for (int c = 0; c < 12; ++c) {
+      Points cloud = roomCloud(rng, origin, 6000);
+      if (c % 4 == 3) cloud.topRows(1500) = roomCloud(rng, origin, 1500) * 0.5;  // things move
+      map.insertPointCloudParallel(cloud, origin, 5.0, threads, c % 3 == 2, &changes);
+      grid.applyChanges(changes);
+      EXPECT_FALSE(grid.hasClearance());
+      expectSameGrid(grid, map);
+      changed += changes.size();
+      origin += Eigen::Vector3d(0.37, 0.11, 0.0);
+    }
+    EXPECT_GT(changed, 50000u);
+    // A pruned tree: erased voxels inside pruned occupied nodes, free ones expanded.
+    OccupancyMap walls(0.1);
+    const Eigen::Vector3d eye(0.05, 0.35, 0.45);
+    for (int c = 0; c < 8; ++c) walls.insertPointCloud(wallCloud(true), eye, 10.0, false);
+    walls.tree().prune();
+    ess::DenseGrid followed = ess::DenseGrid::fromMap(walls);
+    const ess::InsertStats stats =
+        walls.insertPointCloudParallel(wallCloud(false), eye, 10.0, threads, true, &changes);
+    EXPECT_GT(stats.erased, 100u);
+    size_t to_free = 0;
+    for (const uint64_t ch : changes) to_free += (ch & ess::kChangedToOccupied) == 0;
+    EXPECT_GE(to_free, stats.erased);  // every erased voxel, and the new free ones
+    followed.applyChanges(changes);
+    expectSameGrid(followed, walls);
+  }
 }

@@ -103,6 +103,32 @@ def test_parallel_insertion_equals_octomaps():
     assert ga.count(OCCUPIED) > 1000 and ga.count(FREE) > 100000
 
 
+def test_a_snapshot_that_follows_the_insertions_equals_a_fresh_one():
+    rng = np.random.default_rng(8)
+    m = OccupancyMap(0.1)
+    grid = DenseGrid.from_map(m)  # of the empty map: the box comes with the first cloud
+    origin = np.array([0.33, -0.21, 1.07])
+    for c in range(8):
+        cloud = origin + rng.normal(size=(8000, 3)) * [5.0, 4.0, 1.0]
+        if c % 3 == 1:  # something in the air that later clouds see through (the eraser)
+            cloud[:2000] = origin + rng.normal(size=(2000, 3)) * 0.8
+        m.insert_point_cloud_parallel(cloud, origin, 7.0, erase=c % 2 == 1, follow=grid)
+        fresh = DenseGrid.from_map(m)
+        assert grid.dims == fresh.dims
+        np.testing.assert_array_equal(grid.min_key, fresh.min_key)
+        np.testing.assert_array_equal(grid.array(), fresh.array())
+        origin = origin + [0.6, 0.2, 0.0]
+    assert not grid.has_clearance
+    grid.refresh_clearance()
+    assert grid.has_clearance
+    directions = rng.normal(size=(5000, 3))
+    hit, end = grid.cast_rays(origin, directions, 9.0)
+    hit_fresh, end_fresh = fresh.cast_rays(origin, directions, 9.0)
+    np.testing.assert_array_equal(hit, hit_fresh)
+    np.testing.assert_array_equal(end, end_fresh)
+    assert hit.sum() > 1000
+
+
 def test_insertion_with_the_eraser_frees_a_departed_object():
     from ess.planning.nbs.core import erase_along_rays
 

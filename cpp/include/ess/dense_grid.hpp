@@ -32,6 +32,11 @@ class DenseGrid {
   // new part. For a writer that then set()s every voxel it changed, so that the grid equals
   // a fresh fromMap without reading the tree again. The clearance fields are then stale.
   void growTo(const OccupancyMap& map);
+  // A snapshot that follows its map: the changes one insertion made to the map
+  // (OccupancyMap::insertPointCloudParallel's), applied to a grid that equalled a fromMap of
+  // the map before it (same padding); it then equals a fromMap of the map after it, box
+  // included, without reading the tree. The clearance fields are then stale.
+  void applyChanges(const std::vector<uint64_t>& changes);
   bool hasClearance() const { return clearance_valid_; }
 
   double resolution() const { return keys_.resolution(); }
@@ -93,6 +98,9 @@ class DenseGrid {
                 bool ignore_unknown, int threads, RayHits out) const;
 
  private:
+  // This grid over another box: states copied where the boxes overlap, unknown elsewhere.
+  void resizeTo(const octomap::OcTreeKey& min_key, const std::array<int, 3>& dims);
+
   size_t linear(int rx, int ry, int rz) const {
     return size_t(rx) + size_t(dims_[0]) * (size_t(ry) + size_t(dims_[1]) * size_t(rz));
   }

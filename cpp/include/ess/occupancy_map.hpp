@@ -59,10 +59,12 @@ class OccupancyMap {
   // The same update as insertPointCloud(lazy_eval = true), with the work spread over threads
   // (cloud_insertion.cpp). Inner nodes are left stale: call updateInner() before reading.
   // erase: first set free the occupied voxels the rays cross (not those holding a point),
-  // as eraseAlongRays (nbs.hpp) would.
+  // as eraseAlongRays (nbs.hpp) would. changes (when not null): replaced by the voxels whose
+  // state the cloud changed (leaf_updates.hpp's packChange), for DenseGrid::applyChanges.
   InsertStats insertPointCloudParallel(const PointsRef& points, const Eigen::Vector3d& origin,
                                        double max_range = -1.0, int threads = 0,
-                                       bool erase = false);
+                                       bool erase = false,
+                                       std::vector<uint64_t>* changes = nullptr);
   void updateInner(int threads = 0) { updateInnerOccupancy(*tree_, threads); }
 
   // Sets the voxels containing the points to a definite state (clamped log-odds).

@@ -66,9 +66,10 @@ class NbsPhase:
         self.clouds = self.dropped_points = self.filtered_points = self.erased_voxels = 0
         self.last_pose: np.ndarray | None = None  # (x, y, z, yaw) of the last cloud's sensor
         self._stale = False  # clouds inserted lazily since the last update_inner()
-        # Dense snapshots of the models as they are now (absent: changed since): the static
-        # update, the decision and the scores read the same model state, snapshot once. The
-        # static one is kept current by each one-SP static update itself.
+        # Dense snapshots of the models as they are now (absent: not made yet, or changed
+        # since): the static update, the decision and the scores read the same model state.
+        # The dynamic one follows every cloud once made (add_cloud), the static one each
+        # one-SP static update; their clearance fields are made again when next asked for.
         self._grids: dict[str, DenseGrid] = {}
         self._returned = False  # went back to the start since the last scan
         self.parts: PartSchedule | None = None  # the parts one after another (§3.4.7)
@@ -116,11 +117,13 @@ class NbsPhase:
         self.clouds += 1
         # The dynamic-object eraser on every n-th cloud, in the same pass as the insertion.
         erase = bool(nbs.eraser_every) and self.clouds % nbs.eraser_every == 0
+        # The dynamic snapshot, once made, follows the model cloud by cloud: the static update
+        # then finds it current instead of reading the whole tree again.
         _, erased = self.dynamic.insert_point_cloud_parallel(
-            points, pose[:3], self.config.lidar.max_range_m, erase=erase)
+            points, pose[:3], self.config.lidar.max_range_m, erase=erase,
+            follow=self._grids.get("dynamic"))
         self.erased_voxels += erased
         self._stale = True
-        self._grids.pop("dynamic", None)
         return CloudUse(len(points), dropped, filtered, erased)
 
     def add_scan(self, position, prior: bool = False) -> dict | None:
@@ -142,14 +145,15 @@ class NbsPhase:
         pending = self.scans[self.approximated:]
         if not pending:
             return None
-        dynamic, tls = self.dynamic_model(), self.config.tls
+        tls = self.config.tls
         t0 = time.perf_counter()
-        grid = self.grid("dynamic")
+        grid = self.grid("dynamic")  # the model's current state: its tree is not read again
         if len(pending) == 1:  # the static snapshot, when there is one, follows in place
-            stats = approximate_static(self.static, dynamic, pending[0], tls, dynamic_grid=grid,
+            stats = approximate_static(self.static, self.dynamic, pending[0], tls,
+                                       dynamic_grid=grid,
                                        static_grid=self.grid("static", cached_only=True))
         else:
-            stats = approximate_static_batch(self.static, dynamic, pending, tls, grid)
+            stats = approximate_static_batch(self.static, self.dynamic, pending, tls, grid)
             self._grids.pop("static", None)
         self.approximated = len(self.scans)
         self.static_updates += 1
@@ -222,11 +226,17 @@ class NbsPhase:
 
     def grid(self, model: str, cached_only: bool = False) -> DenseGrid | None:
         """The dense snapshot (with clearance fields) of the 'dynamic' or 'static' model as
-        it is now, made once per model state; cached_only: None unless it was made."""
-        if model not in self._grids and not cached_only:
+        it is now, made once (the dynamic one then follows every cloud, add_cloud);
+        cached_only: None unless it was made, its clearance fields perhaps stale."""
+        if cached_only:
+            return self._grids.get(model)
+        if model not in self._grids:
             source = self.dynamic_model() if model == "dynamic" else self.static
             self._grids[model] = DenseGrid.from_map(source)
-        return self._grids.get(model)
+        grid = self._grids[model]
+        if not grid.has_clearance:  # states followed the model since the fields were made
+            grid.refresh_clearance()
+        return grid
 
     def _world_model(self) -> OccupancyMap | DenseGrid:
         """The dynamic model for projections: its snapshot when one is at hand (the same
