@@ -89,22 +89,32 @@ struct BlockMask {
       v.f.assign(size_t(v.n[0]) * v.n[1] * v.n[2], 0);
     }
   }
+  // Each level from the one below, in one pass over the finer level (in memory order): a
+  // block is marked when one of its 8 children is, fully when all 8 are (a child outside the
+  // box is not marked).
   void build() {
+    std::vector<uint8_t> full;  // per block: children fully marked
     for (int L = 1; L <= 16; ++L) {
       const Level& fine = levels[L - 1];
       Level& v = levels[L];
+      full.assign(v.f.size(), 0);  // v.f: all 0 until now
       size_t i = 0;
-      for (int z = v.lo[2]; z < v.lo[2] + v.n[2]; ++z)
-        for (int y = v.lo[1]; y < v.lo[1] + v.n[1]; ++y)
-          for (int x = v.lo[0]; x < v.lo[0] + v.n[0]; ++x, ++i) {
-            uint8_t any = 0, all = 2;  // a child outside the box is not marked
-            for (int c = 0; c < 8; ++c) {
-              const long j = fine.index(2 * x + (c & 1), 2 * y + (c >> 1 & 1), 2 * z + (c >> 2));
-              const uint8_t f = j >= 0 ? fine.f[j] & 3 : 0;
-              any |= f & 1, all &= f;
-            }
-            v.f[i] = any | all;
+      for (int z = 0; z < fine.n[2]; ++z) {
+        const size_t pz = size_t(((fine.lo[2] + z) >> 1) - v.lo[2]);
+        for (int y = 0; y < fine.n[1]; ++y) {
+          const size_t py = size_t(((fine.lo[1] + y) >> 1) - v.lo[1]);
+          const size_t row = size_t(v.n[0]) * (py + size_t(v.n[1]) * pz);
+          for (int x = 0; x < fine.n[0]; ++x, ++i) {
+            const uint8_t f = fine.f[i] & 3;  // 0, 1 (some marked) or 3 (all); blocked: 0
+            if (f == 0) continue;
+            const size_t b = row + size_t(((fine.lo[0] + x) >> 1) - v.lo[0]);
+            v.f[b] = 1;
+            full[b] += f >> 1;
           }
+        }
+      }
+      for (size_t b = 0; b < v.f.size(); ++b)
+        if (full[b] == 8) v.f[b] = 3;
     }
   }
   uint8_t flags(int L, const int b[3]) const {

@@ -82,6 +82,29 @@ def test_pk_scans_wait_for_the_batch_nbs_scans_do_not():
     assert single["positions"] == 1 and p.static_updates == 2
 
 
+def test_the_dynamic_snapshot_follows_the_clouds_after_the_first_static_update():
+    from ess.maps import DenseGrid
+
+    p = phase(**{"nbs.eraser_every": 2})
+    rng = np.random.default_rng(4)
+    p.add_cloud(room_cloud(rng), (2.0, 2.0, 0.7, 0.0))
+    assert p.grid("dynamic", cached_only=True) is None  # made by the first static update
+    p.add_scan((2.0, 2.0, 1.0))
+    followed = p.grid("dynamic", cached_only=True)
+    assert followed is not None and followed.has_clearance
+    person = np.column_stack([np.full(50, 4.0), np.full(50, 3.0), np.linspace(0.1, 1.8, 50)])
+    for c, x in enumerate((2.5, 3.0, 3.5, 4.5)):  # a person there, then gone (the eraser)
+        cloud = np.vstack([room_cloud(rng), person]) if c < 2 else room_cloud(rng)
+        p.add_cloud(cloud, (x, 2.0, 0.7, 0.0))
+        assert p.grid("dynamic", cached_only=True) is followed  # kept, not made again
+    fresh = DenseGrid.from_map(p.dynamic_model())
+    assert followed.dims == fresh.dims
+    np.testing.assert_array_equal(followed.array(), fresh.array())
+    assert not followed.has_clearance
+    assert p.grid("dynamic") is followed and followed.has_clearance  # fields made on demand
+    assert p.erased_voxels > 0
+
+
 def test_next_scan_returns_to_the_start_below_the_threshold():
     p = phase(**{"nbs.gain_threshold": 10**9})
     p.add_cloud(room_cloud(np.random.default_rng(4)), (2.0, 2.0, 0.7, 0.0))
