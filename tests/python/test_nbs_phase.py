@@ -82,16 +82,17 @@ def test_pk_scans_wait_for_the_batch_nbs_scans_do_not():
     assert single["positions"] == 1 and p.static_updates == 2
 
 
-def test_the_dynamic_snapshot_follows_the_clouds_after_the_first_static_update():
+def test_the_dynamic_snapshot_follows_the_clouds():
     from ess.maps import DenseGrid
 
     p = phase(**{"nbs.eraser_every": 2})
     rng = np.random.default_rng(4)
+    assert p.grid("dynamic", cached_only=True) is None  # made at the first cloud
     p.add_cloud(room_cloud(rng), (2.0, 2.0, 0.7, 0.0))
-    assert p.grid("dynamic", cached_only=True) is None  # made by the first static update
-    p.add_scan((2.0, 2.0, 1.0))
     followed = p.grid("dynamic", cached_only=True)
-    assert followed is not None and followed.has_clearance
+    assert followed is not None and not followed.has_clearance
+    p.add_scan((2.0, 2.0, 1.0))  # the static update makes its clearance fields
+    assert p.grid("dynamic", cached_only=True) is followed and followed.has_clearance
     person = np.column_stack([np.full(50, 4.0), np.full(50, 3.0), np.linspace(0.1, 1.8, 50)])
     for c, x in enumerate((2.5, 3.0, 3.5, 4.5)):  # a person there, then gone (the eraser)
         cloud = np.vstack([room_cloud(rng), person]) if c < 2 else room_cloud(rng)

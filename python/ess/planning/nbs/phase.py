@@ -68,8 +68,8 @@ class NbsPhase:
         self._stale = False  # clouds inserted lazily since the last update_inner()
         # Dense snapshots of the models as they are now (absent: not made yet, or changed
         # since): the static update, the decision and the scores read the same model state.
-        # The dynamic one follows every cloud once made (add_cloud), the static one each
-        # one-SP static update; their clearance fields are made again when next asked for.
+        # The dynamic one follows every cloud (add_cloud), the static one each one-SP static
+        # update; their clearance fields are made again when next asked for.
         self._grids: dict[str, DenseGrid] = {}
         self._returned = False  # went back to the start since the last scan
         self.parts: PartSchedule | None = None  # the parts one after another (§3.4.7)
@@ -117,11 +117,14 @@ class NbsPhase:
         self.clouds += 1
         # The dynamic-object eraser on every n-th cloud, in the same pass as the insertion.
         erase = bool(nbs.eraser_every) and self.clouds % nbs.eraser_every == 0
-        # The dynamic snapshot, once made, follows the model cloud by cloud: the static update
-        # then finds it current instead of reading the whole tree again.
+        # The dynamic snapshot follows the model cloud by cloud (made at the first one, or
+        # again after a resume): the scores and the static update find it current instead
+        # of reading the whole tree again.
+        if "dynamic" not in self._grids:
+            self._grids["dynamic"] = DenseGrid.from_map(self.dynamic, clearance=False)
         _, erased = self.dynamic.insert_point_cloud_parallel(
             points, pose[:3], self.config.lidar.max_range_m, erase=erase,
-            follow=self._grids.get("dynamic"))
+            follow=self._grids["dynamic"])
         self.erased_voxels += erased
         self._stale = True
         return CloudUse(len(points), dropped, filtered, erased)
@@ -147,7 +150,7 @@ class NbsPhase:
             return None
         tls = self.config.tls
         t0 = time.perf_counter()
-        grid = self.grid("dynamic")  # the model's current state: its tree is not read again
+        grid = self.grid("dynamic")  # the model as it is: its tree is not read again
         if len(pending) == 1:  # the static snapshot, when there is one, follows in place
             stats = approximate_static(self.static, self.dynamic, pending[0], tls,
                                        dynamic_grid=grid,
@@ -226,8 +229,8 @@ class NbsPhase:
 
     def grid(self, model: str, cached_only: bool = False) -> DenseGrid | None:
         """The dense snapshot (with clearance fields) of the 'dynamic' or 'static' model as
-        it is now, made once (the dynamic one then follows every cloud, add_cloud);
-        cached_only: None unless it was made, its clearance fields perhaps stale."""
+        it is now, made once (the dynamic one follows every cloud, add_cloud); cached_only:
+        None unless it was made, its clearance fields perhaps stale."""
         if cached_only:
             return self._grids.get(model)
         if model not in self._grids:
