@@ -37,15 +37,26 @@ void DenseGrid::refreshClearance() {
     std::vector<uint64_t>& words = ignore_unknown ? brick_occupied_ : brick_known_;
     coarse.assign(n_bricks, 255);
     words.assign(n_bricks, 0);
-    size_t i = 0;
+    // A row's voxels a brick (kSide along x) at a time: their minimum and their bits.
+    constexpr int kSide = 1 << kBrickShift;
+    const int8_t want = ignore_unknown ? int8_t(kOccupied) : int8_t(kUnknown);
     for (int z = 0; z < dims_[2]; ++z)
       for (int y = 0; y < dims_[1]; ++y) {
-        const size_t row = brickIndex(0, y, z);
-        for (int x = 0; x < dims_[0]; ++x, ++i) {
-          uint8_t& c = coarse[row + (x >> kBrickShift)];
-          c = std::min(c, fine[i]);
-          if (ignore_unknown ? data_[i] == kOccupied : data_[i] != kUnknown)
-            words[row + (x >> kBrickShift)] |= uint64_t(1) << brickBit(x, y, z);
+        const size_t row = brickIndex(0, y, z), first = linear(0, y, z);
+        const uint8_t* f = &fine[first];
+        const int8_t* s = &data_[first];
+        const unsigned shift = brickBit(0, y, z);
+        for (int x0 = 0, b = 0; x0 < dims_[0]; x0 += kSide, ++b) {
+          const int n = std::min(kSide, dims_[0] - x0);
+          uint8_t c = coarse[row + b];
+          unsigned bits = 0;
+          for (int j = 0; j < n; ++j) {
+            c = std::min(c, f[x0 + j]);
+            // occupied (ignore_unknown's field), known (the other's)
+            bits |= unsigned(ignore_unknown ? s[x0 + j] == want : s[x0 + j] != want) << j;
+          }
+          coarse[row + b] = c;
+          words[row + b] |= uint64_t(bits) << shift;
         }
       }
   }
