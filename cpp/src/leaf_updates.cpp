@@ -242,8 +242,7 @@ std::vector<size_t> tileChunks(const KeyParts& parts, int chunks) {
 // Existing leaves in parallel, then new voxels and voxels inside pruned nodes (LeafMaker) in
 // parallel when the keys come tile by tile, tile by tile, and serially what that leaves.
 size_t applyUpdates(octomap::OcTree& tree, const KeyParts& keys, bool tiled, bool hit, bool erase,
-                    int threads, std::vector<uint64_t>& saturated,
-                    std::vector<uint64_t>* changes) {
+                    int threads, std::vector<uint64_t>& saturated, std::vector<uint64_t>* changes) {
   const float update = hit ? tree.getProbHitLog() : tree.getProbMissLog();
   const float clamp_min = tree.getClampingThresMinLog();
   const float clamp_max = tree.getClampingThresMaxLog();

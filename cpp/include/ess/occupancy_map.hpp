@@ -62,8 +62,7 @@ class OccupancyMap {
   // as eraseAlongRays (nbs.hpp) would. changes (when not null): replaced by the voxels whose
   // state the cloud changed (leaf_updates.hpp's packChange), for DenseGrid::applyChanges.
   InsertStats insertPointCloudParallel(const PointsRef& points, const Eigen::Vector3d& origin,
-                                       double max_range = -1.0, int threads = 0,
-                                       bool erase = false,
+                                       double max_range = -1.0, int threads = 0, bool erase = false,
                                        std::vector<uint64_t>* changes = nullptr);
   void updateInner(int threads = 0) { updateInnerOccupancy(*tree_, threads); }
 
