@@ -128,10 +128,10 @@ void DenseGrid::applyChanges(const std::vector<uint64_t>& changes) {
   std::array<int, 3> dims;
   for (int d = 0; d < 3; ++d) min_key[d] = octomap::key_type(lo[d]), dims[d] = hi[d] - lo[d] + 1;
   resizeTo(min_key, dims);
-  for (const uint64_t c : changes) {
+  for (const uint64_t c : changes) {  // a key 0 or 65535 lies outside every grid
     const octomap::OcTreeKey k = unpackKey(c);
-    if (inside(k)) data_[index(k)] = (c & kChangedToOccupied) ? kOccupied : kFree;  // else key
-  }  // 0 or 65535, which no grid holds
+    if (inside(k)) data_[index(k)] = (c & kChangedToOccupied) ? kOccupied : kFree;
+  }
   clearance_valid_ = false;
 }
 
