@@ -57,8 +57,10 @@ test: install ctest pytest
 ctest:
 	ctest --test-dir $(BUILD_DIR) --output-on-failure -j $(JOBS)
 
+# One worker per core, each taking whole files (--dist loadfile), so that a module's
+# fixtures (a mission, a built hall) are made once, not once per worker.
 pytest:
-	$(PY) -m pytest -q tests/python
+	$(PY) -m pytest -q -n $(JOBS) --dist loadfile tests/python
 
 # The linters the project configures (pyproject.toml [tool.ruff], .clang-format), pinned so
 # that CI and every machine agree on the style.

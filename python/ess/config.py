@@ -4,7 +4,9 @@ overrides. Every value is checked; a bad one is named with the file that set it.
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
+import functools
 import itertools
 import math
 import operator
@@ -426,12 +428,19 @@ def _keys(section: str) -> list[str]:
     return names + ["preset", "angular_step_deg"] if section in ("tls", "lidar") else names
 
 
+@functools.cache
+def _hints(cls: type) -> dict:
+    """The field types of a config dataclass. The annotations are strings (postponed
+    evaluation), so resolving them costs far more than the rest of loading a config."""
+    return typing.get_type_hints(cls)
+
+
 def _group(section: str, key: str) -> Any:
     """The dataclass of the nested group `key` of `section` (faults.stuck), or None."""
     cls = SECTIONS[section]
     if key not in {f.name for f in fields(cls)}:
         return None
-    tp = typing.get_type_hints(cls)[key]
+    tp = _hints(cls)[key]
     return tp if dataclasses.is_dataclass(tp) else None
 
 
@@ -497,7 +506,7 @@ def _build(section: str, values: dict, sources: dict) -> Any:
 def _build_class(cls: Any, section: str, values: dict, sources: dict) -> Any:
     """`cls` from `values`; a field that is itself a dataclass (a group, faults.stuck) is
     built from the keys 'group.key'. `section` is the dotted name for messages."""
-    hints, kw = typing.get_type_hints(cls), {}
+    hints, kw = _hints(cls), {}
     for f in fields(cls):
         if dataclasses.is_dataclass(hints[f.name]):
             pre = f.name + "."
@@ -532,6 +541,24 @@ def _build_class(cls: Any, section: str, values: dict, sources: dict) -> Any:
             raise InputError(f"expected {expected}, got {got}", path=sources[key][0],
                              field=f"{section}.{key}")
     return cls(**kw)
+
+
+# The bundled defaults as parsed, per file and its (mtime, size): a study loads the
+# configuration of each of its hundreds of runs, and parsing them is most of the time.
+_DEFAULTS_READ: dict[Path, tuple[tuple[int, int], Any]] = {}
+
+
+def _read_default(path: Path) -> Any:
+    """A bundled default file (config_path()), parsed once while it does not change."""
+    try:
+        st = Path(path).stat()
+    except OSError:
+        return _read_yaml(path)  # _read_yaml names what is wrong
+    stamp = (st.st_mtime_ns, st.st_size)
+    cached = _DEFAULTS_READ.get(Path(path))
+    if cached is None or cached[0] != stamp:
+        cached = _DEFAULTS_READ[Path(path)] = (stamp, _read_yaml(path))
+    return copy.deepcopy(cached[1])  # the loader's layers may keep (and change) its parts
 
 
 def _read_yaml(path: Path) -> Any:
@@ -615,13 +642,13 @@ def load_config(path: str | Path | None = None, overrides: Mapping | None = None
     `overrides` ({'planner.sps': 20, 'tls': 'BLK360-0.03'}; None values are skipped, strings
     are read as YAML so '20' from a command line is the integer 20)."""
     scanners_path = config_path("scanners.yaml")
-    scanners = _read_yaml(scanners_path)
+    scanners = _read_default(scanners_path)
     if not isinstance(scanners, dict) or not isinstance(scanners.get("presets"), dict):
         raise InputError("expected a mapping with 'presets', 'tls', 'lidar'", path=scanners_path)
     layers = _Layers(scanners["presets"], scanners_path)
     for section in ("planner", "robot", "nbs", "control", "teleop", "ros", "mission", "output",
                     "evaluation", "frontier", "faults", "people"):
-        layers.section(section, _read_yaml(config_path(f"{section}.yaml")),
+        layers.section(section, _read_default(config_path(f"{section}.yaml")),
                        config_path(f"{section}.yaml"))
     for section in ("tls", "lidar"):
         layers.preset(section, scanners.get(section), scanners_path)
@@ -648,7 +675,7 @@ def load_config(path: str | Path | None = None, overrides: Mapping | None = None
 
 def scanner_presets() -> list[str]:
     """Names of the bundled scanner presets."""
-    return list(_read_yaml(config_path("scanners.yaml"))["presets"])
+    return list(_read_default(config_path("scanners.yaml"))["presets"])
 
 
 def _plain(value: Any) -> Any:

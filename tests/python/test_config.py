@@ -3,8 +3,11 @@ message (file + key + what was expected) for every kind of bad value."""
 
 import dataclasses
 import math
+import shutil
+from pathlib import Path
 
 import pytest
+import ess.config
 import yaml
 from ess.config import (
     SECTIONS,
@@ -41,6 +44,25 @@ def test_defaults_load_and_follow_the_thesis():
         _ = lidar.angular_step_deg
     with pytest.raises(dataclasses.FrozenInstanceError):
         c.planner.sps = 3
+
+
+def test_bundled_defaults_are_parsed_once_until_a_file_changes(tmp_path, monkeypatch):
+    """A study loads the configuration of each of its runs: the defaults are not parsed again
+    each time, but a changed file is, and what one load returns is its own."""
+    folder = tmp_path / "config"
+    shutil.copytree(config_path(), folder)
+    monkeypatch.setattr(ess.config, "config_path", lambda *parts: folder.joinpath(*parts))
+    parsed, read = [], ess.config._read_yaml
+    monkeypatch.setattr(ess.config, "_read_yaml",
+                        lambda path: parsed.append(Path(path).name) or read(path))
+    first = load_config()
+    assert sorted(parsed) == sorted(p.name for p in folder.glob("*.yaml"))
+    parsed.clear()
+    assert load_config() == first and load_config(overrides={"planner.sps": 3}).planner.sps == 3
+    assert parsed == [] and load_config() == first
+    planner = folder / "planner.yaml"
+    planner.write_text(planner.read_text().replace("\nsps: 15 ", "\nsps: 31 ", 1))
+    assert load_config().planner.sps == 31 and parsed == ["planner.yaml"]
 
 
 def test_every_bundled_value_has_a_comment():

@@ -4,14 +4,9 @@ command line) and the key."""
 
 from __future__ import annotations
 
-import copy
-from pathlib import Path
-
 import pytest
 import yaml
-from ess import config
 from ess.config import SECTIONS, Config, config_to_dict, load_config
-from ess.resources import config_path
 from fuzzing import (
     any_input,
     check_cli_error,
@@ -31,25 +26,6 @@ FULL = config_to_dict(load_config())
 SHORT = ("planner:\n  sps: 25\n  dims: 2\nrobot: {speed_m_s: 0.5}\n"
          "tls: {preset: BLK360-0.11, angular_step_deg: 0.2}\nlidar: BLK360-0.03\n")
 KEYS = [f"{s}.{k}" for s, keys in FULL.items() for k in keys] + list(SECTIONS)
-
-
-@pytest.fixture(scope="module", autouse=True)
-def bundled_files_read_once():
-    """The bundled defaults are read once for all examples (a tenth of a second each time);
-    the user's file and the overrides, which are fuzzed, go through the loader as ever."""
-    read, cache = config._read_yaml, {}
-    bundled = config_path().resolve()
-
-    def cached(path):
-        if Path(path).resolve().parent != bundled:
-            return read(path)
-        if path not in cache:
-            cache[path] = read(path)
-        return copy.deepcopy(cache[path])
-
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(config, "_read_yaml", cached)
-        yield
 
 
 @pytest.fixture(scope="module")
