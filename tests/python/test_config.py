@@ -6,8 +6,8 @@ import math
 import shutil
 from pathlib import Path
 
-import pytest
 import ess.config
+import pytest
 import yaml
 from ess.config import (
     SECTIONS,
