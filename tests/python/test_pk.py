@@ -51,14 +51,22 @@ def test_plan_on_a_built_world(hall):
 
 
 def test_same_seed_same_plan_and_castray_agrees(hall):
+    def xy(result):
+        return [(sp.x, sp.y) for sp in result.plan.scanning_positions]
+
     a, _ = plan(hall)
     b, _ = plan(hall)
-    c, _ = plan(hall, **{"planner.traversal": "castray"})
-    xy = [[(sp.x, sp.y) for sp in r.plan.scanning_positions] for r in (a, b, c)]
-    assert xy[0] == xy[1] == xy[2]
-    assert a.plan.coverage == c.plan.coverage
+    assert xy(a) == xy(b)
     d, _ = plan(hall, **{"planner.seed": 7})
     assert not np.array_equal(d.plan.candidates_xy, a.plan.candidates_xy)
+    # OctoMap's castRay is over ten times slower than the dense traversal: compared on a
+    # coarser lattice (41 candidates, not 160), still six SPs out of many.
+    coarse = {"planner.candidate_step_m": 2.0}
+    dense, _ = plan(hall, **coarse)
+    octree, _ = plan(hall, **coarse, **{"planner.traversal": "castray"})
+    assert len(dense.plan.candidates_xy) > 30
+    assert xy(dense) == xy(octree) and len(xy(dense)) == 6
+    assert dense.plan.coverage == octree.plan.coverage
 
 
 def test_best_first_and_parts(hall):
