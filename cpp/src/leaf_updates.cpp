@@ -246,7 +246,6 @@ size_t applyUpdates(octomap::OcTree& tree, const KeyParts& keys, bool tiled, boo
   const float update = hit ? tree.getProbHitLog() : tree.getProbMissLog();
   const float clamp_min = tree.getClampingThresMinLog();
   const float clamp_max = tree.getClampingThresMaxLog();
-  const float occupied = tree.getOccupancyThresLog();
   erase = erase && !hit;
   size_t n = 0;
   for (const auto& part : keys) n += part.size();
@@ -274,7 +273,7 @@ size_t applyUpdates(octomap::OcTree& tree, const KeyParts& keys, bool tiled, boo
         }
         const float value = leaf->getLogOdds();
         const int8_t before = tree.isNodeOccupied(leaf) ? kOccupied : kFree;
-        if (erase && value > occupied) {
+        if (erase && before == kOccupied) {  // isNodeOccupied, as the eraser's reference
           leaf->setLogOdds(clamp_min);
           at_min.push_back(key);
           note(mine, key, before, leaf);

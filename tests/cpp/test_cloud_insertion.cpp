@@ -196,6 +196,26 @@ TEST(CloudInsertion, EraseEqualsTheEraserThenOctomapsInsertion) {
   }
 }
 
+// A voxel exactly at the occupancy threshold is occupied (OctoMap's isNodeOccupied: >=), so
+// the eraser sets it free, in the reference as in the insertion's own eraser.
+TEST(CloudInsertion, EraseTakesAVoxelAtTheThresholdAsOccupied) {
+  const Eigen::Vector3d origin(0.05, 0.35, 0.45);
+  OccupancyMap reference(0.1), combined(0.1);
+  for (OccupancyMap* map : {&reference, &combined}) {
+    map->insertPointCloud(wallCloud(true), origin, 10.0, true);  // lazy: leaves, not pruned
+    const float threshold = map->tree().getOccupancyThresLog();
+    for (auto it = map->tree().begin_leafs(), end = map->tree().end_leafs(); it != end; ++it)
+      if (it.getX() > 3.1 && it.getX() < 4.1 && it->getLogOdds() > 0) it->setLogOdds(threshold);
+  }
+  const Points cloud = wallCloud(false);
+  const size_t erased = ess::eraseAlongRays(reference, origin, cloud, 10.0, 1);
+  reference.insertPointCloud(cloud, origin, 10.0, true);
+  const ess::InsertStats stats = combined.insertPointCloudParallel(cloud, origin, 10.0, 2, true);
+  EXPECT_GT(erased, 100u);
+  EXPECT_EQ(stats.erased, erased);
+  expectSameLeaves(reference, combined);
+}
+
 // The saturation mask (saturated_free.hpp): voxels at the clamping minimum are skipped, and
 // the map still equals OctoMap's at every step, also when clamped-free voxels turn occupied.
 TEST(CloudInsertion, SaturatedFreeVoxelsAreSkippedExactly) {
