@@ -38,38 +38,48 @@ unsigned resumeDepth(const OcTreeKey& k, const OcTreeKey& last, unsigned valid, 
   return std::min(shared, valid - 1);
 }
 
-// Finds the leaf of a key at the finest depth, reusing the path of the previous key: keys in
-// tile order share most of it, so a lookup descends a level or two, not sixteen.
+// The descent of the previous key, kept for the next: keys in tile order share most of it,
+// so a lookup descends a level or two, not sixteen. Nodes are never deleted while it is
+// kept, so the cached nodes stay valid.
+struct CachedPath {
+  OcTreeNode* node[17] = {};
+  OcTreeKey last;
+  unsigned valid = 0;  // node[0 .. valid-1] belong to last
+
+  // The depth from which k's descent goes on; node[0] is the root when nothing is cached.
+  unsigned resume(const OcTreeKey& k, OcTreeNode* root, unsigned depth) {
+    const unsigned d = resumeDepth(k, last, valid, depth);
+    if (valid == 0) node[0] = root;
+    last = k;
+    return d;
+  }
+};
+
+// Finds the leaf of a key at the finest depth along the cached path.
 class LeafFinder {
  public:
   explicit LeafFinder(const octomap::OcTree& tree) : tree_(tree), depth_(tree.getTreeDepth()) {}
 
   // nullptr when the voxel does not exist at the finest depth (new, or inside a pruned node).
   OcTreeNode* find(const OcTreeKey& k) {
-    unsigned d = resumeDepth(k, last_, valid_, depth_);
-    if (valid_ == 0) {
-      path_[0] = tree_.getRoot();
-      if (path_[0] == nullptr) return nullptr;
-    }
-    last_ = k;
+    unsigned d = path_.resume(k, const_cast<OcTreeNode*>(tree_.getRoot()), depth_);
+    if (path_.node[0] == nullptr) return nullptr;
     for (; d < depth_; ++d) {
       const unsigned child = octomap::computeChildIdx(k, int(depth_ - 1 - d));
-      if (!tree_.nodeChildExists(path_[d], child)) {
-        valid_ = d + 1;
+      if (!tree_.nodeChildExists(path_.node[d], child)) {
+        path_.valid = d + 1;
         return nullptr;
       }
-      path_[d + 1] = const_cast<OcTreeNode*>(tree_.getNodeChild(path_[d], child));
+      path_.node[d + 1] = const_cast<OcTreeNode*>(tree_.getNodeChild(path_.node[d], child));
     }
-    valid_ = depth_ + 1;
-    return path_[depth_];
+    path_.valid = depth_ + 1;
+    return path_.node[depth_];
   }
 
  private:
   const octomap::OcTree& tree_;
   const unsigned depth_;
-  OcTreeNode* path_[17] = {};
-  OcTreeKey last_;
-  unsigned valid_ = 0;  // path_[0 .. valid_-1] belong to last_
+  CachedPath path_;
 };
 
 // OctoMap counts its nodes in a protected member that createNodeChild bumps, so threads that
@@ -98,9 +108,9 @@ struct NodeAccess : OcTreeNode {
 // What LeafMaker::update did with a key.
 enum class Outcome { kUpdated, kUnchanged, kErased, kBlocked };
 
-// OctoMap's updateNode(key, hit, lazy_eval = true) for keys in tile order, reusing the
-// previous key's path: keys without a finest leaf (new voxels, voxels inside pruned nodes)
-// cost an allocation each, not two descents from the root (search, then the recursion).
+// OctoMap's updateNode(key, hit, lazy_eval = true) for keys in tile order, along the cached
+// path: keys without a finest leaf (new voxels, voxels inside pruned nodes) cost an
+// allocation each, not two descents from the root (search, then the recursion).
 // The same tree results: a pruned leaf on the way is expanded unless the update's early
 // abort holds there (clamped the update's way), missing children are created, and the leaf
 // gets the update. With erase (misses only), a voxel inside a pruned occupied node is set to
@@ -126,20 +136,18 @@ class LeafMaker {
     before_ = kUnknown;
     if (tree_.getRoot() == nullptr) {  // an empty tree: OctoMap creates the root
       if (owned_depth_ > 0) return Outcome::kBlocked;
-      valid_ = 0;
+      path_.valid = 0;
       leaf = tree_.updateNode(k, hit_, true);
       return Outcome::kUpdated;
     }
-    unsigned d = resumeDepth(k, last_, valid_, depth_);
-    if (valid_ == 0) path_[0] = tree_.getRoot();
-    last_ = k;
+    unsigned d = path_.resume(k, tree_.getRoot(), depth_);
     bool created = false;
     for (; d < depth_; ++d) {
-      OcTreeNode* node = path_[d];
+      OcTreeNode* node = path_.node[d];
       const unsigned child = octomap::computeChildIdx(k, int(depth_ - 1 - d));
       if (!tree_.nodeChildExists(node, child)) {
         if (d < owned_depth_) {
-          valid_ = d + 1;
+          path_.valid = d + 1;
           return Outcome::kBlocked;
         }
         if (!created && !tree_.nodeHasChildren(node)) {  // a pruned leaf holding k
@@ -147,7 +155,7 @@ class LeafMaker {
           before_ = tree_.isNodeOccupied(node) ? kOccupied : kFree;  // its copies' state too
           if (erase_ && tree_.isNodeOccupied(node)) return erase(k, d, leaf);
           if (hit_ ? v >= tree_.getClampingThresMaxLog() : v <= tree_.getClampingThresMinLog()) {
-            valid_ = d + 1;
+            path_.valid = d + 1;
             leaf = node;
             return Outcome::kUnchanged;  // the early abort
           }
@@ -157,10 +165,10 @@ class LeafMaker {
           created = true;
         }
       }
-      path_[d + 1] = tree_.getNodeChild(node, child);
+      path_.node[d + 1] = tree_.getNodeChild(node, child);
     }
-    valid_ = depth_ + 1;
-    leaf = path_[depth_];
+    path_.valid = depth_ + 1;
+    leaf = path_.node[depth_];
     if (!created && before_ == kUnknown)  // the leaf was there: neither made nor expanded
       before_ = tree_.isNodeOccupied(leaf) ? kOccupied : kFree;
     if (erase_ && !created && tree_.isNodeOccupied(leaf)) {  // a copy of an expanded node
@@ -174,14 +182,15 @@ class LeafMaker {
   int8_t before() const { return before_; }
 
  private:
-  // The pruned occupied node path_[d] expanded down to k's leaf, which is set free.
+  // The pruned occupied node path_.node[d] expanded down to k's leaf, which is set free.
   Outcome erase(const OcTreeKey& k, unsigned d, OcTreeNode*& leaf) {
     for (; d < depth_; ++d) {
-      expand(path_[d]);
-      path_[d + 1] = tree_.getNodeChild(path_[d], octomap::computeChildIdx(k, int(depth_ - 1 - d)));
+      expand(path_.node[d]);
+      path_.node[d + 1] =
+          tree_.getNodeChild(path_.node[d], octomap::computeChildIdx(k, int(depth_ - 1 - d)));
     }
-    valid_ = depth_ + 1;
-    leaf = path_[depth_];
+    path_.valid = depth_ + 1;
+    leaf = path_.node[depth_];
     leaf->setLogOdds(tree_.getClampingThresMinLog());
     return Outcome::kErased;
   }
@@ -204,9 +213,7 @@ class LeafMaker {
   const unsigned depth_, owned_depth_;
   const bool hit_, erase_;
   const float update_;
-  OcTreeNode* path_[17] = {};
-  OcTreeKey last_;
-  unsigned valid_ = 0;  // path_[0 .. valid_-1] belong to last_
+  CachedPath path_;
   size_t created_ = 0;
   int8_t before_ = kUnknown;  // the last update's voxel, before it
 };
