@@ -28,16 +28,6 @@ void forEachKey(const KeyParts& parts, size_t begin, size_t end, F f) {
   }
 }
 
-// The level from which a descent for key k can go on along the cached path of the previous
-// key `last` (levels path[0 .. valid-1] cached): the levels both keys share; 0 when nothing
-// is cached.
-unsigned resumeDepth(const OcTreeKey& k, const OcTreeKey& last, unsigned valid, unsigned depth) {
-  if (valid == 0) return 0;
-  const unsigned diff = unsigned((k[0] ^ last[0]) | (k[1] ^ last[1]) | (k[2] ^ last[2]));
-  const unsigned shared = diff ? depth - (32 - __builtin_clz(diff)) : depth;
-  return std::min(shared, valid - 1);
-}
-
 // The descent of the previous key, kept for the next: keys in tile order share most of it,
 // so a lookup descends a level or two, not sixteen. Nodes are never deleted while it is
 // kept, so the cached nodes stay valid.
@@ -46,10 +36,16 @@ struct CachedPath {
   OcTreeKey last;
   unsigned valid = 0;  // node[0 .. valid-1] belong to last
 
-  // The depth from which k's descent goes on; node[0] is the root when nothing is cached.
+  // The depth from which k's descent goes on: the levels k shares with `last`, of those
+  // cached; 0 (and node[0] the root) when nothing is cached.
   unsigned resume(const OcTreeKey& k, OcTreeNode* root, unsigned depth) {
-    const unsigned d = resumeDepth(k, last, valid, depth);
-    if (valid == 0) node[0] = root;
+    unsigned d = 0;
+    if (valid == 0) {
+      node[0] = root;
+    } else {
+      const unsigned diff = unsigned((k[0] ^ last[0]) | (k[1] ^ last[1]) | (k[2] ^ last[2]));
+      d = std::min(diff ? depth - (32 - __builtin_clz(diff)) : depth, valid - 1);
+    }
     last = k;
     return d;
   }

@@ -550,14 +550,15 @@ _DEFAULTS_READ: dict[Path, tuple[tuple[int, int], Any]] = {}
 
 def _read_default(path: Path) -> Any:
     """A bundled default file (config_path()), parsed once while it does not change."""
+    path = Path(path)
     try:
-        st = Path(path).stat()
+        st = path.stat()
     except OSError:
         return _read_yaml(path)  # _read_yaml names what is wrong
     stamp = (st.st_mtime_ns, st.st_size)
-    cached = _DEFAULTS_READ.get(Path(path))
+    cached = _DEFAULTS_READ.get(path)
     if cached is None or cached[0] != stamp:
-        cached = _DEFAULTS_READ[Path(path)] = (stamp, _read_yaml(path))
+        cached = _DEFAULTS_READ[path] = (stamp, _read_yaml(path))
     return copy.deepcopy(cached[1])  # the loader's layers may keep (and change) its parts
 
 
